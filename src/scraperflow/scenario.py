@@ -1,0 +1,453 @@
+"""Scenario files: pydantic v2 models of the TOML input, the embedded case study and profiles.
+
+Every dimensional key carries its unit as a suffix (``chain_speed_m_per_min``,
+``chain_mass_kg_per_m``). Values are validated at the file edge: unknown keys, wrong types,
+non-finite, negative or out-of-range values raise :class:`~scraperflow.errors.ScenarioError`
+naming the dotted field path and its unit. Defaults are the case-study face of
+docs/model.md §11 (Lu et al. 2025, Tables 5/6, plus documented engineering estimates).
+
+The models here hold input units (m/min, r/min, mm, deg, kN, kW); conversion to SI happens
+in :mod:`scraperflow.params`, never inside the physics modules.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from scraperflow.errors import ScenarioError
+
+SCENARIO_SCHEMA_VERSION = 1
+
+# --------------------------------------------------------------------------------------------
+# units from key suffixes (used in error messages and docs)
+# --------------------------------------------------------------------------------------------
+_SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
+    ("_kg_per_m3", "kg/m³"),
+    ("_kg_per_m", "kg/m"),
+    ("_m_per_min", "m/min"),
+    ("_r_per_min", "r/min"),
+    ("_t_per_h", "t/h"),
+    ("_per_m", "1/m"),
+    ("_mm2", "mm²"),
+    ("_mm", "mm"),
+    ("_deg", "deg"),
+    ("_rad", "rad"),
+    ("_kn", "kN"),
+    ("_kw", "kW"),
+    ("_min", "min"),
+    ("_m", "m"),
+    ("_s", "s"),
+)
+
+
+_UNIT_EXCEPTIONS = {"chain_safety_factor_min": "-"}
+
+
+def unit_of(key: str) -> str:
+    """Unit of a scenario key from its suffix, e.g. ``"chain_mass_kg_per_m"`` -> ``"kg/m"``.
+
+    Keys without a unit suffix are dimensionless or categorical: ``"-"``.
+    """
+    if key in _UNIT_EXCEPTIONS:
+        return _UNIT_EXCEPTIONS[key]
+    for suffix, unit in _SUFFIX_UNITS:
+        if key.endswith(suffix):
+            return unit
+    return "-"
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+
+# --------------------------------------------------------------------------------------------
+# sections
+# --------------------------------------------------------------------------------------------
+class Face(_Section):
+    """Longwall face geometry (Table 6)."""
+
+    length_m: float = Field(340.0, ge=50, le=600, description="face length L (T6)")
+    snake_length_m: float = Field(50.0, ge=0, le=100, description="snake-bend section length L_b (T6 L3)")
+    web_depth_m: float = Field(0.8, ge=0.5, le=1.2, description="web (cutting depth) H_w = advance step b_w (T6)")
+    mining_height_m: float = Field(3.3, ge=1, le=7, description="mining height B_h (T6)")
+    recovery_rate: float = Field(0.98, ge=0.8, le=1, description="recovery c (T6)")
+    inclination_deg: float = Field(
+        6.0, ge=-25, le=25, description="signed inclination a; > 0: loaded strand runs uphill"
+    )
+
+
+class Coal(_Section):
+    """Coal properties and transport behaviour on the chain."""
+
+    density_kg_per_m3: float = Field(1430.0, ge=1250, le=1600, description="in-situ density ρ (T1)")
+    bulk_density_kg_per_m3: float = Field(950.0, ge=800, le=1100, description="loose density ρ_b (est.)")
+    coal_velocity_ratio: float = Field(1.0, ge=0.5, le=1, description="ξ = v_c/v_j (1: ideal; DEM calibration < 1)")
+    loss_coefficient_per_m: float = Field(0.0, ge=0, le=1e-3, description="k_d, loss per metre")
+
+
+class Shearer(_Section):
+    """Shearer and drums (drum data from T3, another shearer; see docs)."""
+
+    direction: Literal["against", "with", "both"] = Field("against", description="cutting against/with the chain")
+    drum_spacing_m: float = Field(12.0, ge=0, le=20, description="distance between drum centres L_sh")
+    front_drum_share: float = Field(0.5, ge=0, le=1, description="share of the cut loaded by the front drum")
+    loading_zone_width_m: float = Field(1.8, ge=0.5, le=2.5, description="width w of each drum's loading zone")
+    drum_diameter_mm: float = Field(1800.0, ge=1400, le=2500)
+    vane_diameter_mm: float = Field(1400.0, gt=0, le=2500)
+    hub_diameter_mm: float = Field(1000.0, gt=0, le=2500)
+    vane_helix_angle_deg: float = Field(20.0, ge=10, le=30)
+    vane_heads: int = Field(3, ge=2, le=4)
+    coal_vane_friction_deg: float = Field(24.70, ge=15, le=35)
+    filled_angle_deg: float = Field(180.0, ge=90, le=360)
+    pulsation: bool = Field(False, description="vane pulsation of the loading rate (off by default)")
+    discharge_window_deg: float = Field(90.0, ge=30, le=120)
+    pulsation_phase_deg: float = Field(0.0, ge=-360, le=360)
+
+    @model_validator(mode="after")
+    def _hub_inside_vane(self):
+        if self.hub_diameter_mm >= self.vane_diameter_mm:
+            raise ValueError("hub_diameter_mm|must be smaller than vane_diameter_mm")
+        if self.vane_diameter_mm > self.drum_diameter_mm:
+            raise ValueError("vane_diameter_mm|must not exceed drum_diameter_mm")
+        return self
+
+
+class Conveyor(_Section):
+    """Armoured face conveyor: pans, chain, flights, sprockets (T5 and estimates)."""
+
+    pan_inner_width_m: float = Field(1.0, ge=0.3, le=2.0)
+    pan_length_m: float = Field(1.75, ge=0.5, le=3.0)
+    pan_height_m: float = Field(0.37, ge=0.25, le=0.6)
+    chain_wire_diameter_mm: float = Field(48.0, ge=14, le=70)
+    chain_pitch_mm: float = Field(152.0, ge=50, le=250)
+    chain_count: int = Field(2, ge=1, le=3)
+    chain_mass_kg_per_m: float = Field(160.0, ge=20, le=400, description="q1: chain + flights, one strand")
+    chain_breaking_load_kn: float = Field(2890.0, ge=100, le=6000, description="per chain")
+    chain_load_share_factor: float = Field(0.85, ge=0.5, le=1)
+    sprocket_teeth: int = Field(7, ge=5, le=12)
+    wrap_angle_deg: float = Field(180.0, ge=90, le=220)
+    inter_pan_angle_deg: float = Field(1.0, ge=0, le=3)
+    vertical_bend_angle_rad: float = Field(0.1, ge=0, le=0.3)
+    pretension_kn: float = Field(50.0, ge=5, le=400)
+    fill_factor: float = Field(0.9, ge=0.5, le=1)
+    surcharge_angle_deg: float = Field(20.0, ge=0, le=40)
+    trough_capacity_kg_per_m: float | None = Field(
+        None, gt=0, le=5000, description="q_max; derived from the trough geometry when absent"
+    )
+
+
+class Resistance(_Section):
+    """Friction coefficients and modelling options of the running resistance (§4)."""
+
+    chain_pan_friction: float = Field(0.35, ge=0.1, le=0.6)
+    coal_pan_friction: float = Field(0.46, ge=0.1, le=0.9)
+    lateral_pressure_coefficient: float = Field(0.35, ge=0, le=1)
+    lateral_height_mode: Literal["bed", "plate"] = "bed"
+    bend_model: Literal["simplified", "pan_by_pan"] = "simplified"
+    bend_tension_with_coal: bool = Field(True, description="T_lb includes the coal (physical) or chain only (paper)")
+    chain_link_friction: float = Field(0.35, ge=0, le=0.6)
+    bearing_friction: float = Field(0.008, ge=0, le=0.05)
+    bearing_diameter_m: float = Field(0.25, ge=0.05, le=0.6)
+    tail_wheel_model: Literal["explicit", "coefficient"] = "explicit"
+    tail_wheel_coefficient: float = Field(1.05, ge=1.0, le=1.2)
+
+
+class Drives(_Section):
+    """Drive motors (T5: SGZ1000/3×1000)."""
+
+    drive_count: int = Field(3, ge=1, le=4)
+    head_drive_count: int = Field(2, ge=0, le=4)
+    drive_rated_power_kw: float = Field(1000.0, gt=0, le=5000)
+    drive_efficiency: float = Field(0.85, ge=0.5, le=1)
+    spare_power_coefficient: float = Field(1.2, ge=1.0, le=1.5)
+    drive_split: Literal["shared", "head"] = "shared"
+    spare_power_in_energy: bool = Field(False, description="paper: energy multiplied by the spare-power coefficient")
+
+    @model_validator(mode="after")
+    def _head_le_total(self):
+        if self.head_drive_count > self.drive_count:
+            raise ValueError("head_drive_count|must not exceed drive_count")
+        return self
+
+
+class Numerics(_Section):
+    """Grid and time stepping of the coal-flow solver (§3.2)."""
+
+    grid_dx_m: float = Field(0.25, ge=0.05, le=1.0)
+    cfl_number: float = Field(1.0, gt=0, le=1.0)
+    scheme: Literal["upwind", "paper_ftfs"] = "upwind"
+    quasi_steady_samples: int = Field(201, ge=51, le=5001)
+    clearance: bool = False
+    output_interval_s: float = Field(5.0, gt=0, le=600, description="load-map frame interval")
+
+
+class Speeds(_Section):
+    """Operating point (T8 original: 6 m/min, 40 m/min, 35 r/min)."""
+
+    haulage_speed_m_per_min: float = Field(6.0, gt=0, le=30.4, description="v_q (T5 limit 30.4 m/min)")
+    chain_speed_m_per_min: float = Field(40.0, gt=0, le=150.0, description="v_j")
+    drum_speed_r_per_min: float = Field(35.0, gt=0, le=53.6, description="n (T5 limit 53.6 r/min)")
+
+
+class Limits(_Section):
+    """Physical check limits and which of them act as optimisation constraints (§6)."""
+
+    chain_safety_factor_min: float = Field(3.0, ge=1.0, le=6.0)
+    use_capacity_constraint: bool = True
+    use_power_constraint: bool = True
+    use_tension_constraint: bool = True
+    use_drum_constraint: bool = False
+    pass_time_goal_min: float | None = Field(None, gt=0, le=10000)
+    production_goal_t_per_h: float | None = Field(None, gt=0, le=20000)
+    sa_min_mm2: float = Field(2500.0, ge=0, le=1e6)
+    sa_max_mm2: float = Field(10000.0, gt=0, le=1e6)
+
+    @model_validator(mode="after")
+    def _sa_order(self):
+        if self.sa_min_mm2 >= self.sa_max_mm2:
+            raise ValueError("sa_min_mm2|must be smaller than sa_max_mm2")
+        return self
+
+
+class Lump(_Section):
+    """Lump-coal area model (§5)."""
+
+    model: Literal["table10_law", "cutting_section"] = "table10_law"
+    sa_target_mm2: float = Field(2500.0, gt=0, le=1e6)
+    picks_per_line: int = Field(2, ge=1, le=3)
+    line_spacing_mm: float = Field(70.0, ge=40, le=100)
+    collapse_angle_deg: float = Field(60.0, ge=30, le=80)
+    lump_multiplier: float = Field(2.0, ge=1, le=3)
+
+
+Bounds = Annotated[list[float], Field(min_length=2, max_length=2, description="[low, high]")]
+
+
+class Optimization(_Section):
+    """Decision-variable bounds, energy model and optimiser settings (§6–§8)."""
+
+    haulage_speed_bounds_m_per_min: Bounds = [2.0, 7.0]
+    chain_speed_bounds_m_per_min: Bounds = [30.0, 100.0]
+    drum_speed_bounds_r_per_min: Bounds = [30.0, 50.0]
+    energy_model: Literal["quasi_steady", "dynamic", "rsm_table11"] = "quasi_steady"
+    algorithm: Literal["arsbx", "nsga2"] = "arsbx"
+    parameter_set: Literal["arsbx_reference", "arsbx_paper_table7"] = "arsbx_reference"
+    population_size: int = Field(100, ge=4, le=10000)
+    generations: int = Field(200, ge=1, le=100000)
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+    rotation_normalise: bool = False
+    clamp_order: Literal["clamp_pm_clamp", "reference"] = "clamp_pm_clamp"
+    original_haulage_speed_m_per_min: float = Field(6.0, gt=0, le=30.4)
+    original_chain_speed_m_per_min: float = Field(40.0, gt=0, le=150.0)
+    original_drum_speed_r_per_min: float = Field(35.0, gt=0, le=53.6)
+
+    @model_validator(mode="after")
+    def _check(self):
+        limits = {
+            "haulage_speed_bounds_m_per_min": 30.4,
+            "chain_speed_bounds_m_per_min": 150.0,
+            "drum_speed_bounds_r_per_min": 53.6,
+        }
+        for key, hi in limits.items():
+            lo_v, hi_v = getattr(self, key)
+            if not (0 < lo_v < hi_v <= hi):
+                raise ValueError(f"{key}|must satisfy 0 < low < high <= {hi}, got {[lo_v, hi_v]}")
+        if self.population_size % 2:
+            raise ValueError("population_size|must be even")
+        return self
+
+
+class Rsm(_Section):
+    """Response-surface design settings (§9)."""
+
+    center_points: int = Field(1, ge=1, le=20)
+
+
+class Scenario(_Section):
+    """A complete scraperflow scenario. Defaults: the 340 m case-study face of docs/model.md."""
+
+    schema_version: Literal[1] = SCENARIO_SCHEMA_VERSION
+    name: str = "case-study-340m"
+    description: str = "Lu et al. (2025) case-study face (Tables 5/6) with docs/model.md §11 defaults"
+    face: Face = Face()
+    coal: Coal = Coal()
+    shearer: Shearer = Shearer()
+    conveyor: Conveyor = Conveyor()
+    resistance: Resistance = Resistance()
+    drives: Drives = Drives()
+    numerics: Numerics = Numerics()
+    speeds: Speeds = Speeds()
+    limits: Limits = Limits()
+    lump: Lump = Lump()
+    optimization: Optimization = Optimization()
+    rsm: Rsm = Rsm()
+
+    @model_validator(mode="after")
+    def _cross_checks(self):
+        if self.numerics.grid_dx_m > self.shearer.loading_zone_width_m / 4 + 1e-12:
+            raise ValueError(
+                "numerics.grid_dx_m|must be <= shearer.loading_zone_width_m/4 "
+                f"= {self.shearer.loading_zone_width_m / 4:g} m (got {self.numerics.grid_dx_m:g} m)"
+            )
+        if self.shearer.drum_spacing_m >= self.face.length_m:
+            raise ValueError("shearer.drum_spacing_m|must be smaller than face.length_m")
+        if self.face.snake_length_m > self.face.length_m:
+            raise ValueError("face.snake_length_m|must not exceed face.length_m")
+        return self
+
+
+# --------------------------------------------------------------------------------------------
+# loading, profiles, export
+# --------------------------------------------------------------------------------------------
+def case_study() -> Scenario:
+    """The embedded case-study scenario (340 m face, docs/model.md §11 defaults)."""
+    return Scenario()
+
+
+def _format_validation_error(err: ValidationError) -> ScenarioError:
+    lines = []
+    first = None
+    for e in err.errors():
+        loc = [str(p) for p in e["loc"] if not isinstance(p, int)]
+        path = ".".join(loc) if loc else "scenario"
+        key = loc[-1] if loc else ""
+        unit = unit_of(key) if key else "-"
+        msg = e["msg"].removeprefix("Value error, ")
+        if "|" in msg and e["type"] == "value_error":
+            sub, msg = msg.split("|", 1)
+            loc = loc + sub.split(".")
+            path = ".".join(loc)
+            key = loc[-1]
+            unit = unit_of(key)
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key (not part of the scenario schema)"
+        got = e.get("input")
+        got_txt = (
+            "" if e["type"] in ("extra_forbidden", "missing", "value_error") or isinstance(got, dict)
+            else f" (got {got!r})"
+        )
+        if e["type"] == "extra_forbidden":
+            unit_txt = ""
+        else:
+            unit_txt = f" [{unit}]" if unit != "-" else " [dimensionless]"
+        lines.append(f"{path}{unit_txt}: {msg}{got_txt}")
+        first = first or path
+    text = lines[0] if len(lines) == 1 else "invalid scenario:\n  " + "\n  ".join(lines)
+    return ScenarioError(first or "scenario", lines[0], text=text)
+
+
+def scenario_from_dict(data: dict[str, Any]) -> Scenario:
+    """Validate a nested mapping (as read from TOML) into a :class:`Scenario`.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the dotted field path and its unit for every invalid value.
+    """
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as err:
+        raise _format_validation_error(err) from None
+
+
+def load_scenario(path: str | Path | None = None) -> Scenario:
+    """Read and validate a TOML scenario file; ``None`` returns the embedded case study."""
+    if path is None:
+        return case_study()
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError("scenario", f"file not found: {p}")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ScenarioError("scenario", f"{p} is not valid TOML: {err}") from None
+    return scenario_from_dict(data)
+
+
+def with_speeds(scenario: Scenario, **speeds: float | None) -> Scenario:
+    """Copy of ``scenario`` with some of the operating speeds replaced (input units), validated."""
+    update = {k: v for k, v in speeds.items() if v is not None}
+    data = scenario.model_dump()
+    data["speeds"].update(update)
+    return scenario_from_dict(data)
+
+
+PROFILES = ("physical", "paper_faithful")
+
+
+def apply_profile(scenario: Scenario, profile: str) -> Scenario:
+    """Return the scenario with the modelling choices of a named profile (docs/model.md §10).
+
+    ``physical`` leaves the scenario as it is (its defaults are the physical profile);
+    ``paper_faithful`` switches to the paper's choices: lateral height "plate", chain-only
+    loaded-bend tension, tail-wheel coefficient, spare power applied to energy, head drives
+    only, no physical constraints, Table-7 optimiser settings, Table-10 lump law.
+    """
+    if profile == "physical":
+        return scenario
+    if profile != "paper_faithful":
+        raise ScenarioError("profile", f"unknown profile {profile!r}; choose one of {', '.join(PROFILES)}")
+    data = scenario.model_dump()
+    data["resistance"].update(
+        lateral_height_mode="plate", bend_tension_with_coal=False, tail_wheel_model="coefficient"
+    )
+    data["drives"].update(spare_power_in_energy=True, drive_split="head")
+    data["limits"].update(
+        use_capacity_constraint=False,
+        use_power_constraint=False,
+        use_tension_constraint=False,
+        use_drum_constraint=False,
+    )
+    data["optimization"].update(parameter_set="arsbx_paper_table7")
+    data["lump"].update(model="table10_law")
+    data["name"] = f"{scenario.name} (paper_faithful)"
+    return scenario_from_dict(data)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError("non-finite value in scenario")
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """Serialise a scenario as an editable TOML document with units in comments."""
+    data = scenario.model_dump()
+    out = [
+        "# scraperflow scenario. Every key carries its unit as a suffix; unknown keys are errors.",
+        "# Omitted keys take the case-study defaults (docs/model.md §11).",
+    ]
+    sections = []
+    for key, value in data.items():
+        if isinstance(value, dict):
+            sections.append((key, value))
+        else:
+            out.append(f"{key} = {_toml_value(value)}")
+    for name, section in sections:
+        out.append("")
+        out.append(f"[{name}]")
+        fields = type(getattr(scenario, name)).model_fields
+        for key, value in section.items():
+            if value is None:
+                out.append(f"# {key} =   (unset: derived / not used)")
+                continue
+            desc = fields[key].description
+            unit = unit_of(key)
+            comment = "  # " + ", ".join(x for x in (f"[{unit}]" if unit != "-" else "", desc or "") if x)
+            out.append(f"{key} = {_toml_value(value)}{comment if comment.strip() != '#' else ''}")
+    return "\n".join(out) + "\n"

@@ -1,0 +1,116 @@
+"""Figures of one simulated pass: load map (paper Fig. 9), load at positions (Fig. 10), power.
+
+matplotlib with the Agg backend; every function writes one PNG to the given path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from scraperflow.model import PassResult, PassSeries  # noqa: E402
+
+_DIR_NAME = {-1: "against the chain", 1: "with the chain"}
+
+
+def _frame_index(series: PassSeries, t_s: float) -> int:
+    return int(np.argmin(np.abs(series.flow.frames_t_s - t_s)))
+
+
+def plot_load_map(result: PassResult, path: Path, *, profile_times_s: list[float]) -> Path:
+    """Spatiotemporal load M(x, t) with the shearer path, and load profiles at chosen times."""
+    n = len(result.passes)
+    fig, axes = plt.subplots(n, 2, figsize=(12, 4.6 * n), squeeze=False,
+                             gridspec_kw={"width_ratios": [1.25, 1]})
+    for row, ps in zip(axes, result.passes):
+        x = ps.flow.grid.centres_m
+        tf = ps.flow.frames_t_s
+        m = ps.flow.frames_kg_per_m
+        ax = row[0]
+        mesh = ax.pcolormesh(x, tf / 60.0, m, shading="auto", cmap="viridis", rasterized=True)
+        ax.plot(ps.shearer_position_m, ps.t_s / 60.0, color="w", lw=1.2, ls="--", label="shearer $x_s(t)$")
+        ax.set_xlabel("position along the face x [m] (0 = tail, L = head)")
+        ax.set_ylabel("time t [min]")
+        ax.set_title(f"coal load M(x, t), cutting {_DIR_NAME[ps.direction]}")
+        ax.legend(loc="upper center", fontsize=8, framealpha=0.6)
+        fig.colorbar(mesh, ax=ax, label="coal load M [kg/m]")
+        ax2 = row[1]
+        for t in profile_times_s:
+            k = _frame_index(ps, t)
+            ax2.plot(x, m[k], lw=1.4, label=f"t = {tf[k] / 60:.1f} min")
+        ax2.axhline(result.trough_capacity_kg_per_m, color="crimson", ls=":", lw=1.2,
+                    label=f"trough capacity {result.trough_capacity_kg_per_m:.0f} kg/m")
+        ax2.set_xlabel("position x [m]")
+        ax2.set_ylabel("coal load M [kg/m]")
+        ax2.set_title("load profiles")
+        ax2.set_xlim(0, ps.flow.grid.length_m)
+        ax2.set_ylim(bottom=0)
+        ax2.grid(alpha=0.3)
+        ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_load_at_positions(result: PassResult, path: Path, *, positions_m: list[float]) -> Path:
+    """Coal load at fixed positions over the pass (paper Fig. 10)."""
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for ps in result.passes:
+        x = ps.flow.grid.centres_m
+        for pos in positions_m:
+            i = int(np.clip(np.searchsorted(x, pos), 0, x.size - 1))
+            label = f"x = {x[i]:.0f} m" + (f", {_DIR_NAME[ps.direction]}" if len(result.passes) > 1 else "")
+            ax.plot(ps.flow.frames_t_s / 60.0, ps.flow.frames_kg_per_m[:, i], lw=1.4, label=label)
+    ax.set_xlabel("time t [min]")
+    ax.set_ylabel("coal load M [kg/m]")
+    ax.set_title("coal load at fixed positions over the pass")
+    ax.grid(alpha=0.3)
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_power(result: PassResult, path: Path) -> Path:
+    """Drive power over the pass and the resistance components behind it."""
+    p = result.scenario.drives
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(10, 7.5), sharex=True)
+    for ps in result.passes:
+        suffix = f" ({_DIR_NAME[ps.direction]})" if len(result.passes) > 1 else ""
+        ax.plot(ps.t_s / 60.0, ps.power_w / 1e3, lw=1.5, label=f"total P{suffix}")
+        ax.plot(ps.t_s / 60.0, ps.power_per_drive_w / 1e3, lw=1.2, label=f"per drive (÷{p.drive_count}){suffix}")
+    ax.axhline(p.drive_rated_power_kw, color="crimson", ls=":", label=f"rated per drive {p.drive_rated_power_kw:.0f} kW")
+    ax.set_ylabel("power [kW]")
+    ax.set_title(f"drive power over the pass — energy {result.energy_kwh:.0f} kWh "
+                 f"({result.specific_energy_kwh_per_t:.3f} kWh/t)")
+    ax.grid(alpha=0.3)
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=8, loc="best")
+    ps = result.passes[0]
+    r = ps.resistances
+    comps = {
+        "return strand T1": r.t1_n,
+        "loaded strand, chain": r.t4_n - r.t3_n,
+        "loaded strand, coal T3": r.t3_n,
+        "snake bend F7+F8": r.f7_n + r.f8_n,
+        "vertical bends F9+F10": r.f9_n + r.f10_n,
+        "sprocket + return wheel": r.t_head_n + r.t_tail_n + r.t_g_n,
+    }
+    ax2.stackplot(ps.t_s / 60.0, *[v / 1e3 for v in comps.values()], labels=list(comps), alpha=0.85)
+    ax2.set_xlabel("time t [min]")
+    ax2.set_ylabel("resistance [kN]")
+    ax2.set_title(f"running resistance F_z by component ({_DIR_NAME[ps.direction]})")
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=8, loc="lower right", ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -178,7 +178,7 @@ class Drives(_Section):
 class Numerics(_Section):
     """Grid and time stepping of the coal-flow solver (§3.2)."""
 
-    grid_dx_m: float = Field(0.25, ge=0.05, le=1.0)
+    grid_dx_m: float = Field(0.25, ge=0.02, le=1.0, description="cell width; vane pulsation needs Δt ≤ 1/(8 f_p)")
     cfl_number: float = Field(1.0, gt=0, le=1.0)
     scheme: Literal["upwind", "paper_ftfs"] = "upwind"
     quasi_steady_samples: int = Field(201, ge=51, le=5001)

@@ -189,14 +189,15 @@ def _shift_block(grid: Grid, m: np.ndarray, r: float, dep_rows, dep_idx, dep_mas
     dx = grid.dx_m
     width = n + b
     inside = dep_idx < n
-    d_in = np.bincount(dep_rows, weights=dep_mass, minlength=b)
-    ghost = np.bincount(dep_rows[~inside], weights=dep_mass[~inside], minlength=b)
+    d_in = np.bincount(dep_rows, weights=dep_mass, minlength=b).astype(float, copy=False)
+    ghost = np.bincount(dep_rows[~inside], weights=dep_mass[~inside], minlength=b).astype(float, copy=False)
     rows = dep_rows[inside]
     cols = dep_idx[inside] - (rows + 1) + b
     vals = dep_mass[inside] / dx
     if r != 1.0:
         vals = vals * r ** (-(rows + 1.0))
-    inc = np.bincount(rows * width + cols, weights=vals, minlength=b * width).reshape(b, width)
+    inc = np.bincount(rows * width + cols, weights=vals, minlength=b * width).astype(float, copy=False)
+    inc = inc.reshape(b, width)
     psi = np.cumsum(inc, axis=0)
     psi[:, b:] += m[None, :]
     k = np.arange(1, b + 1)

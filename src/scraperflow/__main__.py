@@ -1,0 +1,5 @@
+"""``python -m scraperflow`` runs the command-line interface."""
+
+from scraperflow.cli import main
+
+main()

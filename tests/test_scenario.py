@@ -1,0 +1,104 @@
+"""Scenario files: defaults, round trip, profiles and ≥ 20 bad-input cases through the loader."""
+
+import math
+import tomllib
+
+import pytest
+
+from scraperflow.errors import ScenarioError
+from scraperflow.scenario import (apply_profile, case_study, load_scenario, scenario_from_dict, scenario_to_toml,
+                                  unit_of, with_speeds)
+
+
+def test_case_study_defaults_match_the_model_spec():
+    s = case_study()
+    assert (s.face.length_m, s.face.web_depth_m, s.face.mining_height_m, s.face.recovery_rate) == (340, 0.8, 3.3, 0.98)
+    assert (s.speeds.haulage_speed_m_per_min, s.speeds.chain_speed_m_per_min, s.speeds.drum_speed_r_per_min) == (6, 40, 35)
+    assert s.conveyor.chain_mass_kg_per_m == 160 and s.drives.drive_count == 3
+    assert load_scenario(None) == s
+
+
+def test_toml_round_trip(tmp_path):
+    text = scenario_to_toml(case_study())
+    assert scenario_from_dict(tomllib.loads(text)) == case_study()
+    f = tmp_path / "s.toml"
+    f.write_text(text.replace("length_m = 340.0", "length_m = 250.0"))
+    assert load_scenario(f).face.length_m == 250.0
+
+
+def test_partial_file_takes_defaults(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text("[speeds]\nchain_speed_m_per_min = 55\n")
+    s = load_scenario(f)
+    assert s.speeds.chain_speed_m_per_min == 55.0 and s.face.length_m == 340.0
+
+
+def test_profiles():
+    pf = apply_profile(case_study(), "paper_faithful")
+    assert pf.resistance.lateral_height_mode == "plate" and pf.drives.spare_power_in_energy
+    assert not pf.limits.use_capacity_constraint and pf.optimization.parameter_set == "arsbx_paper_table7"
+    assert apply_profile(case_study(), "physical") == case_study()
+    with pytest.raises(ScenarioError, match="profile"):
+        apply_profile(case_study(), "fancy")
+
+
+def test_with_speeds_validates():
+    assert with_speeds(case_study(), chain_speed_m_per_min=50.0).speeds.chain_speed_m_per_min == 50.0
+    with pytest.raises(ScenarioError, match=r"speeds.haulage_speed_m_per_min \[m/min\]"):
+        with_speeds(case_study(), haulage_speed_m_per_min=-1.0)
+
+
+def test_unit_of_suffixes():
+    assert unit_of("chain_mass_kg_per_m") == "kg/m"
+    assert unit_of("density_kg_per_m3") == "kg/m³"
+    assert unit_of("haulage_speed_m_per_min") == "m/min"
+    assert unit_of("chain_safety_factor_min") == "-"
+    assert unit_of("pass_time_goal_min") == "min"
+
+
+BAD = [
+    ({"face": {"length_m": -340.0}}, "face.length_m", "[m]"),
+    ({"face": {"length_m": 10.0}}, "face.length_m", "[m]"),
+    ({"face": {"length_m": "long"}}, "face.length_m", "[m]"),
+    ({"face": {"length_m": math.inf}}, "face.length_m", "[m]"),
+    ({"face": {"inclination_deg": 40.0}}, "face.inclination_deg", "[deg]"),
+    ({"face": {"widht_m": 1.0}}, "face.widht_m", "unknown key"),
+    ({"faces": {}}, "faces", "unknown key"),
+    ({"coal": {"density_kg_per_m3": math.nan}}, "coal.density_kg_per_m3", "[kg/m³]"),
+    ({"coal": {"bulk_density_kg_per_m3": 0.0}}, "coal.bulk_density_kg_per_m3", "[kg/m³]"),
+    ({"coal": {"coal_velocity_ratio": 1.5}}, "coal.coal_velocity_ratio", "[dimensionless]"),
+    ({"conveyor": {"chain_mass_kg_per_m": -5.0}}, "conveyor.chain_mass_kg_per_m", "[kg/m]"),
+    ({"conveyor": {"chain_count": 2.5}}, "conveyor.chain_count", "[dimensionless]"),
+    ({"conveyor": {"pretension_kn": True}}, "conveyor.pretension_kn", "[kN]"),
+    ({"speeds": {"haulage_speed_m_per_min": 0.0}}, "speeds.haulage_speed_m_per_min", "[m/min]"),
+    ({"speeds": {"chain_speed_m_per_min": "40"}}, "speeds.chain_speed_m_per_min", "[m/min]"),
+    ({"speeds": {"drum_speed_r_per_min": 80.0}}, "speeds.drum_speed_r_per_min", "[r/min]"),
+    ({"shearer": {"direction": "sideways"}}, "shearer.direction", "against"),
+    ({"shearer": {"hub_diameter_mm": 1500.0}}, "shearer.hub_diameter_mm", "[mm]"),
+    ({"drives": {"head_drive_count": 4}}, "drives.head_drive_count", "drive_count"),
+    ({"drives": {"drive_efficiency": 1.2}}, "drives.drive_efficiency", "[dimensionless]"),
+    ({"numerics": {"cfl_number": 1.5}}, "numerics.cfl_number", "[dimensionless]"),
+    ({"numerics": {"grid_dx_m": 0.9}}, "numerics.grid_dx_m", "[m]"),
+    ({"optimization": {"haulage_speed_bounds_m_per_min": [7.0, 2.0]}},
+     "optimization.haulage_speed_bounds_m_per_min", "[m/min]"),
+    ({"optimization": {"population_size": 101}}, "optimization.population_size", "even"),
+    ({"limits": {"sa_min_mm2": 20000.0}}, "limits.sa_min_mm2", "[mm²]"),
+    ({"schema_version": 2}, "schema_version", "1"),
+]
+
+
+@pytest.mark.parametrize("data,field,text", BAD, ids=[b[1] for b in BAD])
+def test_bad_input_names_field_and_unit(data, field, text):
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(data)
+    assert info.value.field == field
+    assert field in str(info.value) and text in str(info.value)
+
+
+def test_bad_files(tmp_path):
+    with pytest.raises(ScenarioError, match="file not found"):
+        load_scenario(tmp_path / "missing.toml")
+    f = tmp_path / "broken.toml"
+    f.write_text("[face\nlength_m = 3")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(f)

@@ -152,11 +152,14 @@ def _load_integrals(c: CutParams, p: MechParams, direction: int, v_q, v_c, rate,
     m_head = mass["head"] / dx
     if isinstance(m_head, float):
         m_head = np.zeros_like(t)
+    def full(a):
+        return np.broadcast_to(a, t.shape)
+
     return LoadIntegrals(
-        total_mass_kg=mass["all"] + 0.0 * t,
-        lateral_h2_m3=h2["all"] + 0.0 * t,
-        mass_below_bend_kg=mass["below"] + 0.0 * t,
-        lateral_h2_below_bend_m3=h2["below"] + 0.0 * t,
+        total_mass_kg=full(mass["all"]),
+        lateral_h2_m3=full(h2["all"]),
+        mass_below_bend_kg=full(mass["below"]),
+        lateral_h2_below_bend_m3=full(h2["below"]),
         head_load_kg_per_m=m_head,
         head_height_m=lateral_height_m(p, m_head),
     )
@@ -180,11 +183,20 @@ def _direction_batch(c: CutParams, p: MechParams, direction: int, v_q, v_j, rate
     w_trap[[0, -1]] = 0.5
     dt = t_pass / (k - 1)
     energy = p.energy_factor * (p_el @ w_trap) * dt
-    zero = np.zeros(1)
-    empty = loop_resistances(p, lo, hi, LoadIntegrals(zero, zero, zero, zero, zero, zero))
-    p_empty = electrical_power_w(empty.total_n, v_j[:, None], drive_efficiency=p.drive_efficiency)
-    no_load = p.energy_factor * (np.broadcast_to(p_empty, p_el.shape) @ w_trap) * dt
+    # empty conveyor: F_z is affine in the bend ends, F0 = c0 + c_lo x_b0 + c_hi x_b1 (exact)
+    c0, c_lo, c_hi = _no_load_coefficients(p)
+    f_empty_dt = (c0 * w_trap.sum() + c_lo * (lo @ w_trap) + c_hi * (hi @ w_trap)) * dt
+    no_load = p.energy_factor * electrical_power_w(f_empty_dt, v_j, drive_efficiency=p.drive_efficiency)
     return energy, no_load, p_el.max(axis=1), res.s_max_n.max(axis=1)
+
+
+def _no_load_coefficients(p: MechParams):
+    """F_z of the empty conveyor as c0 + c_lo x_b0 + c_hi x_b1 [N, N/m, N/m]."""
+    zero = np.zeros(3)
+    lo = np.array([0.0, 1.0, 0.0])
+    hi = np.array([0.0, 0.0, 1.0])
+    f = loop_resistances(p, lo, hi, LoadIntegrals(zero, zero, zero, zero, zero, zero)).total_n
+    return f[0], f[1] - f[0], f[2] - f[0]
 
 
 def evaluate_batch(scenario: Scenario, haulage_speed_m_per_s, chain_speed_m_per_s, drum_speed_r_per_s, *,

@@ -181,34 +181,42 @@ def _shift_block(grid: Grid, m: np.ndarray, r: float, dep_rows, dep_idx, dep_mas
     Notes
     -----
     M^{n+1}_i = r M^n_{i−1} + D^n_i (M_{−1} = 0). In the Lagrangian index ξ = i − k after k
-    steps, Ψ_k = E_0 + Σ_{j<k} r^{−(j+1)} D̃_j and M^{n0+k}_i = r^k Ψ_k[i − k], so the block is
-    one cumulative sum along characteristics.
+    steps, Ψ_k = E_0 + Σ_{j<k} r^{−(j+1)} D̃_j and M^{n0+k}_i = r^k Ψ_k[i − k]. The E_0 part is a
+    sliding window of the block's initial state; the deposit part is a cumulative sum over the
+    few Lagrangian columns the drums visit during the block, scattered back onto the diagonals.
     """
     n = grid.n_cells
     b = n_steps
     dx = grid.dx_m
-    width = n + b
     inside = dep_idx < n
     d_in = np.bincount(dep_rows, weights=dep_mass, minlength=b).astype(float, copy=False)
     ghost = np.bincount(dep_rows[~inside], weights=dep_mass[~inside], minlength=b).astype(float, copy=False)
+    # initial state carried along the characteristics: row k (k = 1..B) is padded[B−k : B−k+N]
+    padded = np.concatenate([np.zeros(b), m])
+    windows = np.lib.stride_tricks.sliding_window_view(padded, n)
+    states = windows[b - 1::-1].copy() if b > 0 else np.zeros((0, n))
     rows = dep_rows[inside]
-    cols = dep_idx[inside] - (rows + 1) + b
-    vals = dep_mass[inside] / dx
+    if rows.size:
+        lag = dep_idx[inside] - (rows + 1)  # Lagrangian column ξ of each deposit
+        vals = dep_mass[inside] / dx
+        if r != 1.0:
+            vals = vals * r ** (-(rows + 1.0))
+        c0 = int(lag.min())
+        span = int(lag.max()) - c0 + 1
+        inc = np.bincount(rows * span + (lag - c0), weights=vals, minlength=b * span).reshape(b, span)
+        cum = np.cumsum(inc, axis=0)  # row k−1 holds Σ_{j<k} for state k
+        k = np.arange(1, b + 1)[:, None]
+        cells = c0 + np.arange(span)[None, :] + k  # i = ξ + k
+        valid = (cells >= 0) & (cells < n) & (cum != 0.0)
+        flat = ((k - 1) * n + cells)[valid]
+        states.ravel()[flat] += cum[valid]
     if r != 1.0:
-        vals = vals * r ** (-(rows + 1.0))
-    inc = np.bincount(rows * width + cols, weights=vals, minlength=b * width).astype(float, copy=False)
-    inc = inc.reshape(b, width)
-    psi = np.cumsum(inc, axis=0)
-    psi[:, b:] += m[None, :]
-    k = np.arange(1, b + 1)
-    take = (b - k)[:, None] + np.arange(n)[None, :]
-    states = np.take_along_axis(psi, take, axis=1)
-    if r != 1.0:
-        states *= (r ** k)[:, None]
-    prev = np.vstack([m[None, :], states[:-1]])
-    out_cell = prev[:, -1] * dx
+        states *= (r ** np.arange(1, b + 1))[:, None]
+    prev_last = np.concatenate([m[-1:], states[:-1, -1]])
+    prev_sum = np.concatenate([[m.sum()], states[:-1].sum(axis=1)])
+    out_cell = prev_last * dx
     d_out = out_cell + ghost
-    d_lost = (1.0 - r) * (prev.sum(axis=1) * dx - out_cell)
+    d_lost = (1.0 - r) * (prev_sum * dx - out_cell)
     return states, d_in, d_out, d_lost
 
 
@@ -250,7 +258,7 @@ def simulate_flow(
     m0_kg_per_m: np.ndarray | None = None,
     frame_interval_s: float | None = None,
     observer: Observer | None = None,
-    block_steps: int = 256,
+    block_steps: int = 128,
     progress: Callable[[float], None] | None = None,
 ) -> FlowResult:
     """Solve the coal-flow equation on ``grid`` from t = 0 to ``t_end_s``.

@@ -132,3 +132,11 @@ def test_model_path_unknown_response_exits_2(tmp_path):
     res = CliRunner().invoke(main, ["rsm", "--response", "colour_j", "--out", str(tmp_path / "o")])
     assert res.exit_code == 2 and "colour_j" in res.output
     assert not (tmp_path / "o").exists()
+
+
+def test_cli_choices_match_the_library():
+    """The thin command module repeats the model/transform choices to avoid importing statsmodels."""
+    from scraperflow.cli import rsm as cli_rsm
+    from scraperflow.rsm import fit
+
+    assert tuple(cli_rsm.MODELS) == tuple(fit.MODELS) and tuple(cli_rsm.TRANSFORMS) == tuple(fit.TRANSFORMS)

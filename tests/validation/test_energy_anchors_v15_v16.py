@@ -17,6 +17,13 @@ from scraperflow.model import run_pass
 from scraperflow.scenario import apply_profile, case_study
 
 
+def test_v15_table8_points_physical_profile():
+    """V15: B (6.1, 31, 50) 2.168, C (7, 30, 41.6) 1.983, A (4.5, 32, 49.8) 2.605 [1e9 J]."""
+    pts = np.array([[6.1, 31, 50], [7, 30, 41.6], [4.5, 32, 49.8], [6, 40, 35]])
+    e = evaluate_batch(case_study(), *(pts / 60.0).T).energy_j / 1e9
+    np.testing.assert_allclose(e, [2.168, 1.983, 2.605, 2.512], rtol=0.01)
+
+
 def test_v15_original_point():
     r = run_pass(case_study())
     assert r.energy_j / 1e9 == pytest.approx(2.512, rel=0.01)

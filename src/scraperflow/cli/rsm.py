@@ -1,137 +1,21 @@
-"""``scraperflow rsm``: Box–Behnken response-surface analysis (docs/rsm.md, docs/model.md §9).
+"""``scraperflow rsm``: the click command; the work is in :mod:`scraperflow.cli._rsm_run`.
 
-Reads the runs (a CSV, ``--runs``) or evaluates the model at a Box–Behnken design of the
-scenario's speed ranges, fits the chosen model to the (transformed) response, prints the
-ANOVA table and fit statistics, and writes into ``--out``:
-
-* ``design.csv``: runs (natural and coded factors), response, transformed response, fit,
-  residual, leverage;
-* ``anova.csv``, ``anova.json``: ANOVA rows (Type III SS) and fit statistics;
-* ``coefficients.csv``, ``coefficients.json``: coefficients in coded and natural units;
-* ``surface_AB.png`` … , ``predicted_vs_actual.png``, ``pareto.png``.
-
-Every input is checked before anything is written; all files are staged and published
-together by :class:`scraperflow.io.OutputDir`, so a failed run leaves no output behind.
+The implementation (statsmodels, matplotlib) is imported only when the command runs, so the
+other commands start fast.
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import click
-import numpy as np
-import pandas as pd
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
 from scraperflow.cli import main
-from scraperflow.io import OutputDir, write_csv, write_json
-from scraperflow.rsm.anova import AnovaTable, anova, coded_coefficients, natural_coefficients
-from scraperflow.rsm.design import (
-    Design,
-    box_behnken_design,
-    evaluate_design,
-    factors_from_scenario,
-    response_unit,
-)
-from scraperflow.rsm.figures import write_figures
-from scraperflow.rsm.fit import (
-    MODELS,
-    TRANSFORMS,
-    RsmFit,
-    fit_response_surface,
-    inverse_transform,
-)
-from scraperflow.rsm.runs import read_runs
-from scraperflow.scenario import load_scenario
 
 DEFAULT_OUT = Path("scraperflow-out") / "rsm"
-_MODEL_TEXT = {"linear": "linear", "2fi": "2FI", "quadratic": "full quadratic"}
-
-
-def _num(v: float, digits: int = 4) -> str:
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return ""
-    if v == 0:
-        return "0"
-    return f"{v:.{digits}g}"
-
-
-def _p(v: float) -> str:
-    if v is None or math.isnan(v):
-        return ""
-    return "< 0.0001" if v < 1e-4 else f"{v:.4f}"
-
-
-def _ss_unit(fit: RsmFit) -> str:
-    """Unit of the sums of squares: u² (none), u (sqrt), transformed units otherwise."""
-    u = fit.response_unit
-    if u in ("", "-"):
-        return "-"
-    if fit.transform == "none":
-        return f"{u}²" if len(u) == 1 else f"({u})²"
-    if fit.transform == "sqrt":
-        return u
-    return "transformed units"
-
-
-def _print_results(console: Console, fit: RsmFit, table: AnovaTable, source: str) -> None:
-    title = (
-        f"ANOVA of {fit.scale_label} — {_MODEL_TEXT[fit.model]} model, Type III (partial) sums of squares "
-        f"[{_ss_unit(fit)}], {fit.n_runs} runs ({source})"
-    )
-    t = Table(title=escape(title), title_justify="left")
-    for col in ("Source", "Sum of squares", "df", "Mean square", "F value", "p-value", ""):
-        t.add_column(col, justify="left" if col in ("Source", "") else "right")
-    for r in table.rows:
-        t.add_row(r.source, _num(r.sum_of_squares), str(r.df), _num(r.mean_square), _num(r.f_value),
-                  _p(r.p_value), r.significance)
-    console.print(t)
-    console.print("significance: *** p < 0.001, ** p < 0.01, * p < 0.05, . p < 0.1")
-
-    s = Table(title="Fit statistics", title_justify="left", show_header=False)
-    s.add_column("statistic")
-    s.add_column("value", justify="right")
-    s.add_row("Std. dev.", _num(table.std_dev))
-    s.add_row("Mean", _num(table.mean))
-    s.add_row("C.V. %", _num(table.cv_percent))
-    s.add_row("R²", f"{table.r_squared:.4f}")
-    s.add_row("Adjusted R²", f"{table.adj_r_squared:.4f}")
-    pred = "n/a (run(s) " + ", ".join(map(str, table.leverage_one_runs)) + " with leverage 1)" \
-        if table.leverage_one_runs else f"{table.pred_r_squared:.4f}"
-    s.add_row("Predicted R²", pred)
-    s.add_row("PRESS", _num(table.press) or "n/a")
-    s.add_row("Adeq. precision", _num(table.adeq_precision))
-    if fit.transform == "boxcox":
-        ci = fit.boxcox_lambda_ci
-        s.add_row("Box–Cox λ", f"{fit.boxcox_lambda:.4g}" + (f" (95 % CI {ci[0]:.3g} … {ci[1]:.3g})" if ci else ""))
-    console.print(s)
-
-    c = Table(title=escape(f"Coefficients in coded factors ({fit.scale_label})"), title_justify="left")
-    for col in ("Term", "Coefficient", "Std. error", "95 % CI", "t", "p-value", "VIF"):
-        c.add_column(col, justify="left" if col == "Term" else "right", no_wrap=True)
-    coefs = coded_coefficients(fit)
-    # round-off of exactly-zero effects (e.g. B of sqrt(Sa)) is printed as 0; the files keep it
-    zero = 1e-10 * float(np.max(np.abs(coefs.coefficient)))
-    for _, row in coefs.iterrows():
-        b, tv = (0.0, 0.0) if abs(row.coefficient) < zero else (row.coefficient, row.t_value)
-        c.add_row(row.term, _num(b, 6), _num(row.std_error), f"{_num(row.ci_low)} … {_num(row.ci_high)}",
-                  _num(tv), _p(row.p_value), _num(row.vif, 3))
-    console.print(c)
-
-
-def _design_frame(fit: RsmFit, runs: np.ndarray) -> pd.DataFrame:
-    frame = fit.design.to_frame()
-    frame["run"] = runs
-    frame[fit.response] = fit.y
-    frame["transformed_response"] = fit.z
-    frame["fitted_transformed"] = fit.fitted
-    frame["residual_transformed"] = fit.z - fit.fitted
-    frame[f"predicted_{fit.response}"] = inverse_transform(fit.fitted, fit.transform, fit.boxcox_lambda)
-    frame["leverage"] = np.asarray(fit.results.get_influence().hat_matrix_diag, dtype=float)
-    return frame
+#: Same choices as :data:`scraperflow.rsm.fit.MODELS` / ``TRANSFORMS`` (checked by a test).
+MODELS = ("linear", "2fi", "quadratic")
+TRANSFORMS = ("none", "sqrt", "log", "boxcox")
 
 
 @main.command("rsm")
@@ -157,65 +41,6 @@ def rsm(scenario_file, runs_file, response, model, transform, center_points, out
     vq_m_per_min, vj_m_per_min, n_r_per_min) and the response column (e_1e9_j is read as
     energy_j = value × 10⁹ J).
     """
-    scenario = load_scenario(scenario_file)
-    factors = factors_from_scenario(scenario)
-    if runs_file is not None:
-        if center_points is not None:
-            click.echo("note: --center-points is ignored with --runs (the runs file fixes the design)", err=True)
-        table = read_runs(runs_file, [response])
-        design = Design.from_natural(factors, table.natural)
-        for j, f in enumerate(factors):
-            lo, hi = float(table.natural[:, j].min()), float(table.natural[:, j].max())
-            if not (math.isclose(lo, f.low) and math.isclose(hi, f.high)):
-                click.echo(
-                    f"note: runs span {f.name} = {lo:g}…{hi:g} {f.unit}; coded values use the scenario "
-                    f"range {f.low:g}…{f.high:g} {f.unit}", err=True)
-        y = table.response(response)
-        runs = table.frame["run"].to_numpy()
-        source = f"runs file {runs_file}"
-    else:
-        n0 = center_points if center_points is not None else scenario.rsm.center_points
-        design = box_behnken_design(factors, n0)
-        y = evaluate_design(scenario, design, [response])[response]
-        runs = np.arange(1, design.n_runs + 1)
-        source = f"model, Box–Behnken design with {n0} centre point(s)"
+    from scraperflow.cli._rsm_run import run_rsm
 
-    fit = fit_response_surface(design, y, model=model, transform=transform, response=response,
-                               response_unit=response_unit(response))
-    result = anova(fit)
-    coded = coded_coefficients(fit)
-    natural = natural_coefficients(fit)
-    console = Console()
-    if not console.is_terminal:
-        console = Console(width=120)
-    _print_results(console, fit, result, source)
-
-    meta = {
-        "response": response,
-        "response_unit": fit.response_unit,
-        "model": model,
-        "transform": transform,
-        "scale": fit.scale_label,
-        "boxcox_lambda": fit.boxcox_lambda,
-        "boxcox_lambda_ci95": list(fit.boxcox_lambda_ci) if fit.boxcox_lambda_ci else None,
-        "source": source,
-        "scenario": scenario.name,
-        "factors": [
-            {"code": f.code, "name": f.name, "unit": f.unit, "low": f.low, "center": f.center, "high": f.high}
-            for f in factors
-        ],
-    }
-    coef_frame = pd.concat(
-        [coded.assign(units="coded", factor_units="-"), natural.assign(units="natural")], ignore_index=True
-    )[["units", "term", "coefficient", "std_error", "ci_low", "ci_high", "t_value", "p_value", "vif", "factor_units"]]
-    comment = f"scraperflow rsm: {fit.model} model of {fit.scale_label}; response unit {fit.response_unit}"
-    with OutputDir(out_dir) as out:
-        write_csv(out.file("design.csv"), _design_frame(fit, runs), header_comment=comment)
-        write_csv(out.file("anova.csv"), result.to_frame(), header_comment=comment + "; Type III sums of squares")
-        write_json(out.file("anova.json"), {**meta, "ss_type": "III", "rows": result.to_frame().to_dict("records"),
-                                            "statistics": result.statistics()})
-        write_csv(out.file("coefficients.csv"), coef_frame, header_comment=comment)
-        write_json(out.file("coefficients.json"), {**meta, "coded": coded.to_dict("records"),
-                                                   "natural": natural.to_dict("records")})
-        write_figures(fit, out.path)
-    click.echo(f"wrote {out_dir}/ (design.csv, anova.csv/json, coefficients.csv/json, figures)")
+    run_rsm(scenario_file, runs_file, response, model, transform, center_points, out_dir)

@@ -6,22 +6,17 @@ import sys
 from pathlib import Path
 
 import click
-import numpy as np
-import pandas as pd
-from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
 from scraperflow.cli import main
 from scraperflow.errors import InputError
-from scraperflow.io import OutputDir, write_csv, write_json, write_npz
-from scraperflow.model import OperatingPoint, PassResult, run_pass
 from scraperflow.scenario import apply_profile, load_scenario, with_speeds
 
 _DIR_KEY = {-1: "against", 1: "with"}
 
 
-def _summary_table(result: PassResult) -> Table:
+def _summary_table(result):
+    from rich.table import Table
+
     s = result.summary()
     tab = Table(title=f"scraperflow simulate — {result.scenario.name}", show_header=True, header_style="bold")
     tab.add_column("quantity")
@@ -53,7 +48,9 @@ def _summary_table(result: PassResult) -> Table:
     return tab
 
 
-def _timeseries(result: PassResult) -> pd.DataFrame:
+def _timeseries(result):
+    import pandas as pd
+
     frames = []
     for ps in result.passes:
         r = ps.resistances
@@ -96,6 +93,12 @@ def _timeseries(result: PassResult) -> pd.DataFrame:
               default=Path("scraperflow-out/simulate"), show_default=True, help="Output folder.")
 def simulate(scenario_file, haulage, chain, drum, profile, profile_times, positions, out_dir):
     """Simulate one shearer pass (embedded case study when SCENARIO_FILE is omitted)."""
+    import numpy as np
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from scraperflow.io import OutputDir, write_csv, write_json, write_npz
+    from scraperflow.model import OperatingPoint, run_pass
     from scraperflow.report.simulate_figures import plot_load_at_positions, plot_load_map, plot_power
 
     scenario = apply_profile(with_speeds(load_scenario(scenario_file), haulage_speed_m_per_min=haulage,

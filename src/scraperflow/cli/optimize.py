@@ -1,0 +1,110 @@
+"""``scraperflow optimize``: NSGA-II-ARSBX speed optimisation with the Table-8 summary."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from scraperflow.cli import main
+from scraperflow.errors import InputError, ScenarioError
+from scraperflow.scenario import PROFILES, apply_profile, load_scenario
+
+DEFAULT_OUT = Path("scraperflow-out") / "optimize"
+#: Scenario fields that command-line options override (for error messages).
+_OPTIONS = {
+    "optimization.population_size": "--pop",
+    "optimization.generations": "--gens",
+    "optimization.seed": "--seed",
+    "optimization.algorithm": "--algorithm",
+}
+
+
+def _summary(result, profile: str, files, console) -> None:
+    from rich.table import Table
+
+    sc = result.scenario
+    opt = sc.optimization
+    console.print(
+        f"[bold]profile[/bold] {profile} | energy model {opt.energy_model} | lump model {sc.lump.model} | "
+        f"{result.algorithm} ({result.parameters.name}) | N={opt.population_size} G={opt.generations} "
+        f"seed={result.seed} | constraints: {', '.join(result.front.constraint_names)}"
+    )
+    table = Table(title="Table-8 comparison (changes relative to the original point)")
+    for col, just in (("point", "left"), ("type", "left"), ("v_q m/min", "right"), ("v_j m/min", "right"),
+                      ("n r/min", "right"), ("E 10⁹ J", "right"), ("ΔE %", "right"), ("Sa mm²", "right"),
+                      ("ΔSa %", "right"), ("kWh/t", "right"), ("feasible", "left")):
+        table.add_column(col, justify=just)
+    for row in result.table.to_dict(orient="records"):
+        kwh = row.get("specific_energy_kwh_per_t")
+        feas = "yes" if row["feasible"] else f"no ({row['violated'].replace(';', ', ')})"
+        table.add_row(
+            row["point"], row["optimization_type"], f"{row['vq_m_per_min']:.3f}", f"{row['vj_m_per_min']:.2f}",
+            f"{row['n_r_per_min']:.2f}", f"{row['e_1e9_j']:.4f}", f"{row['e_change_percent']:+.1f}",
+            f"{row['sa_mm2']:.0f}", f"{row['sa_change_percent']:+.1f}",
+            "–" if kwh is None else f"{kwh:.3f}", feas,
+        )
+    console.print(table)
+    b = result.points["B"]
+    console.print(
+        f"front: {len(result.front.sa_mm2)} feasible members; compromise B at distance "
+        f"{b['distance_to_ideal']:.3f} from the ideal point; final hypervolume "
+        f"{result.hypervolume[-1]:.4f} (normalised); optimisation {result.elapsed_s:.2f} s"
+    )
+    console.print("wrote " + ", ".join(str(f) for f in files))
+
+
+@main.command("optimize")
+@click.argument("scenario_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--algorithm", type=click.Choice(["arsbx", "nsga2"]), default=None,
+              help="NSGA-II-ARSBX (default) or plain NSGA-II (SBX only).")
+@click.option("--pop", "population_size", type=int, default=None, help="Population size N (even, >= 4).")
+@click.option("--gens", "generations", type=int, default=None, help="Generations G (>= 1).")
+@click.option("--seed", type=int, default=None, help="Seed of the random generator (>= 0).")
+@click.option("--profile", type=click.Choice(list(PROFILES)), default="physical", show_default=True,
+              help="physical: physical constraints on; paper_faithful: the paper's choices (Table 7, h6 only).")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=DEFAULT_OUT,
+              show_default=True, help="Output folder (files are replaced together).")
+def optimize(scenario_file, algorithm, population_size, generations, seed, profile, out_dir) -> None:
+    """Optimise haulage, chain and drum speeds for lump-coal area and energy (embedded case study by default)."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from scraperflow.optimize.decision import NoFeasibleFrontError
+    from scraperflow.optimize.outputs import write_outputs
+    from scraperflow.optimize.problem import SpeedProblem
+    from scraperflow.optimize.run import optimize_speeds, resolve_settings
+
+    scenario = apply_profile(load_scenario(scenario_file), profile)
+    try:
+        scenario = resolve_settings(scenario, algorithm, population_size, generations, seed)
+    except ScenarioError as err:
+        option = _OPTIONS.get(err.field)
+        if option is None:
+            raise
+        raise ScenarioError(err.field, err.message, text=f"{option}: {err}") from None
+    # validate the bounds and the energy model (one evaluation of the original point) before any work
+    opt = scenario.optimization
+    SpeedProblem(scenario).evaluate_detailed(
+        [[opt.original_haulage_speed_m_per_min, opt.original_chain_speed_m_per_min, opt.original_drum_speed_r_per_min]]
+    )
+    console = Console(width=None if sys.stdout.isatty() else 150)
+    with Progress(TextColumn("[bold]optimize[/bold] {task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=console, transient=True) as progress:
+        task = progress.add_task(f"({profile})", total=scenario.optimization.generations)
+
+        def _tick(gen: int, total: int) -> None:
+            progress.update(task, completed=gen)
+
+        try:
+            result = optimize_speeds(scenario, on_generation=_tick)
+        except NoFeasibleFrontError as err:
+            click.echo(f"error: {err}", err=True)
+            sys.exit(1)
+    source = str(scenario_file) if scenario_file else "embedded case study"
+    try:
+        files = write_outputs(result, out_dir, profile=profile, scenario_source=source)
+    except OSError as err:
+        raise InputError(f"--out: cannot write to {out_dir}: {err}") from None
+    _summary(result, profile, files, console)

@@ -1,0 +1,248 @@
+"""One optimisation run: problem → NSGA-II-ARSBX → front → decision → comparison (§6–§8).
+
+:func:`optimize_speeds` is the one-call entry point used by ``scraperflow optimize``.
+Indicators (hypervolume) are computed after the run from per-generation snapshots, never
+inside the algorithm.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import moocore
+import numpy as np
+import pandas as pd
+
+from scraperflow.errors import InputError
+from scraperflow.optimize.algorithm import (
+    PARAMETER_SETS,
+    ArsbxEngine,
+    ArsbxParameters,
+    GenerationRecord,
+    operator_mode_of,
+    run_engine,
+)
+from scraperflow.optimize.decision import Decision, NoFeasibleFrontError, comparison_table, decide
+from scraperflow.optimize.problem import Evaluation, SpeedProblem
+
+#: Hypervolume reference point in normalised objectives: the initial population's nadir × 1.1.
+HV_REFERENCE = 1.1
+
+
+@dataclass(frozen=True)
+class HypervolumeNormalisation:
+    """Fixed per run: objectives are mapped by (f − ideal)/(nadir − ideal), reference 1.1.
+
+    Attributes
+    ----------
+    ideal, nadir : numpy.ndarray
+        Per-objective min and max over the feasible members of the initial population (all
+        members if fewer than two are feasible), in raw units (mm⁴, J).
+    reference : float
+        Reference point in normalised units (the same in every objective) [-].
+    """
+
+    ideal: np.ndarray
+    nadir: np.ndarray
+    reference: float = HV_REFERENCE
+
+    @classmethod
+    def from_population(cls, f: np.ndarray, cv: np.ndarray, reference: float = HV_REFERENCE):
+        """Normalisation from an (initial) population's objectives and violations."""
+        f = np.asarray(f, dtype=float)
+        feas = np.asarray(cv) <= 0
+        base = f[feas] if feas.sum() >= 2 else f
+        ideal, nadir = base.min(axis=0), base.max(axis=0)
+        nadir = np.where(nadir > ideal, nadir, ideal + 1.0)
+        return cls(ideal=ideal, nadir=nadir, reference=reference)
+
+    def normalise(self, f: np.ndarray) -> np.ndarray:
+        """(f − ideal)/(nadir − ideal) [-]."""
+        return (np.asarray(f, dtype=float) - self.ideal) / (self.nadir - self.ideal)
+
+    def hypervolume(self, f: np.ndarray, cv: np.ndarray) -> float:
+        """Hypervolume of the feasible rows in normalised objectives (moocore) [-]."""
+        feas = np.asarray(cv) <= 0
+        if not feas.any():
+            return 0.0
+        return float(moocore.hypervolume(self.normalise(np.asarray(f)[feas]), ref=np.full(f.shape[1], self.reference)))
+
+
+@dataclass(frozen=True)
+class OptimizationResult:
+    """Everything a run produced.
+
+    Attributes
+    ----------
+    scenario : scraperflow.scenario.Scenario
+        The scenario actually run (overrides applied).
+    algorithm : str
+        ``"arsbx"``, ``"nsga2"`` or ``"rsbx"``.
+    parameters : ArsbxParameters
+        Operator settings.
+    seed : int
+        Seed of the generator.
+    population : dict of str to numpy.ndarray
+        Final population arrays (x, f, cv, tags, front_no, crowding).
+    front : Evaluation
+        Feasible members of front 1 (the Pareto front), full evaluation.
+    front_tags : numpy.ndarray
+        Operator tags of the front members.
+    decision : Decision
+        A, B, C on the front.
+    original : Evaluation
+        Evaluation of the original operating point.
+    points : dict
+        ``A``, ``B``, ``C``, ``original`` as plain dicts (speeds, E, Sa, feasibility, …).
+    table : pandas.DataFrame
+        Table-8-like comparison.
+    records : list of GenerationRecord
+        ps trace.
+    hypervolume : numpy.ndarray
+        Normalised hypervolume per generation 0…G [-].
+    hv_normalisation : HypervolumeNormalisation
+        How the hypervolume was normalised.
+    elapsed_s : float
+        Wall time of the optimisation loop [s].
+    """
+
+    scenario: object
+    algorithm: str
+    parameters: ArsbxParameters
+    seed: int
+    population: dict
+    front: Evaluation
+    front_tags: np.ndarray
+    decision: Decision
+    original: Evaluation
+    points: dict
+    table: pd.DataFrame
+    records: list[GenerationRecord]
+    hypervolume: np.ndarray
+    hv_normalisation: HypervolumeNormalisation
+    elapsed_s: float
+
+
+def _point(ev: Evaluation, i: int) -> dict:
+    out = {
+        "haulage_speed_m_per_min": float(ev.x[i, 0]),
+        "chain_speed_m_per_min": float(ev.x[i, 1]),
+        "drum_speed_r_per_min": float(ev.x[i, 2]),
+        "energy_j": float(ev.energy_j[i]),
+        "sa_mm2": float(ev.sa_mm2[i]),
+        "f1_mm4": float(ev.f[i, 0]),
+        "f2_j": float(ev.f[i, 1]),
+        "constraints": {n: float(v) for n, v in zip(ev.constraint_names, ev.g[i])},
+        "cv": float(ev.cv[i]),
+        "feasible": bool(ev.cv[i] <= 0),
+        "violated": ev.violated(i),
+    }
+    for k, v in ev.extras.items():
+        out[k] = float(np.asarray(v)[i])
+    return out
+
+
+def resolve_settings(scenario, algorithm=None, population_size=None, generations=None, seed=None):
+    """Scenario with the run overrides applied and validated (errors name the field)."""
+    from scraperflow.scenario import scenario_from_dict
+
+    data = scenario.model_dump()
+    upd = {
+        "algorithm": algorithm, "population_size": population_size, "generations": generations, "seed": seed,
+    }
+    data["optimization"].update({k: v for k, v in upd.items() if v is not None})
+    return scenario_from_dict(data)
+
+
+def optimize_speeds(
+    scenario,
+    *,
+    algorithm: str | None = None,
+    population_size: int | None = None,
+    generations: int | None = None,
+    seed: int | None = None,
+    on_generation: Callable[[int, int], None] | None = None,
+) -> OptimizationResult:
+    """Run the speed optimisation of a scenario and decide on the front.
+
+    Parameters
+    ----------
+    scenario : scraperflow.scenario.Scenario
+        Scenario (profile already applied).
+    algorithm : {"arsbx", "nsga2", "rsbx"}, optional
+        Default ``scenario.optimization.algorithm``.
+    population_size, generations, seed : int, optional
+        Defaults from ``scenario.optimization``.
+    on_generation : callable, optional
+        Progress hook ``on_generation(generation, n_generations)``.
+
+    Returns
+    -------
+    OptimizationResult
+
+    Raises
+    ------
+    InputError
+        For invalid settings (exit code 2 in the CLI).
+    NoFeasibleFrontError
+        If the final population holds no feasible solution.
+    """
+    if algorithm == "rsbx":
+        scenario = resolve_settings(scenario, None, population_size, generations, seed)
+    else:
+        scenario = resolve_settings(scenario, algorithm, population_size, generations, seed)
+    algorithm = algorithm or scenario.optimization.algorithm
+    opt = scenario.optimization
+    try:
+        mode = operator_mode_of(algorithm)
+    except ValueError as err:
+        raise InputError(f"algorithm: {err}") from None
+    problem = SpeedProblem(scenario)
+    parameters = PARAMETER_SETS[opt.parameter_set]
+    rng = np.random.default_rng(opt.seed)
+    engine = ArsbxEngine(
+        problem.xl, problem.xu, problem.n_obj, opt.population_size, opt.generations, parameters, rng,
+        operator_mode=mode, clamp_order=opt.clamp_order, rotation_normalise=opt.rotation_normalise,
+    )
+    snapshots: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def _snap(e: ArsbxEngine) -> None:
+        pop = e.population
+        snapshots.append((pop["f"], pop["cv"]))
+        if on_generation is not None:
+            on_generation(len(snapshots) - 1, opt.generations)
+
+    t0 = time.perf_counter()
+    run_engine(engine, problem.evaluate_for_engine, _snap)
+    elapsed = time.perf_counter() - t0
+
+    pop = engine.population
+    hv_norm = HypervolumeNormalisation.from_population(*snapshots[0])
+    hv = np.array([hv_norm.hypervolume(f, cv) for f, cv in snapshots])
+
+    on_front = np.flatnonzero((pop["front_no"] == 1) & (pop["cv"] <= 0))
+    if on_front.size == 0:
+        raise NoFeasibleFrontError(
+            f"no feasible solution after {opt.generations} generations; relax the active constraints "
+            "(limits.use_*_constraint) or widen the bounds"
+        )
+    front = problem.evaluate_detailed(pop["x"][on_front])
+    decision = decide(front.energy_j, front.sa_mm2)
+    original = problem.evaluate_detailed(
+        [[opt.original_haulage_speed_m_per_min, opt.original_chain_speed_m_per_min, opt.original_drum_speed_r_per_min]]
+    )
+    points = {
+        "A": _point(front, decision.index_a),
+        "B": _point(front, decision.index_b),
+        "C": _point(front, decision.index_c),
+        "original": _point(original, 0),
+    }
+    points["B"]["distance_to_ideal"] = float(decision.distance[decision.index_b])
+    return OptimizationResult(
+        scenario=scenario, algorithm=algorithm, parameters=parameters, seed=opt.seed, population=pop,
+        front=front, front_tags=pop["tags"][on_front], decision=decision, original=original, points=points,
+        table=comparison_table(points), records=engine.records, hypervolume=hv, hv_normalisation=hv_norm,
+        elapsed_s=elapsed,
+    )

@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
 
 def constraint_violation(g: np.ndarray) -> np.ndarray:
@@ -56,29 +57,18 @@ def nondominated_sort(f: np.ndarray, n_sort: int | None = None) -> np.ndarray:
     Notes
     -----
     a dominates b ⇔ a ≤ b in every objective and a < b in at least one. Equal vectors do not
-    dominate each other and share a front.
+    dominate each other and share a front. The sorting is pymoo's ``NonDominatedSorting``
+    (stopping once ``n_sort`` rows are ranked, as PlatEMO's ``NDSort``).
     """
     f = np.asarray(f, dtype=float)
     n = f.shape[0]
     n_sort = n if n_sort is None else min(int(n_sort), n)
-    le = np.ones((n, n), dtype=bool)
-    lt = np.zeros((n, n), dtype=bool)
-    for j in range(f.shape[1]):
-        col = f[:, j]
-        le &= col[:, None] <= col[None, :]
-        lt |= col[:, None] < col[None, :]
-    dominates = le & lt  # [i, j]: i dominates j
-    count = dominates.sum(axis=0)
     front_no = np.full(n, np.inf)
-    remaining = np.ones(n, dtype=bool)
-    k, ranked = 0, 0
-    while ranked < n_sort:
-        k += 1
-        current = remaining & (count == 0)
-        front_no[current] = k
-        ranked += int(current.sum())
-        remaining &= ~current
-        count = count - np.count_nonzero(dominates[current], axis=0)
+    if n == 0:
+        return front_no
+    fronts = NonDominatedSorting().do(f, n_stop_if_ranked=n_sort)
+    for k, members in enumerate(fronts, start=1):
+        front_no[members] = k
     return front_no
 
 

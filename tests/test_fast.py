@@ -42,3 +42,46 @@ def test_response_names():
 def test_invalid_speeds(bad):
     with pytest.raises(ValueError):
         evaluate_batch(case_study(), bad, 0.5, 0.5)
+
+
+@pytest.mark.parametrize("variant", [{}, {"tail_wheel_model": "coefficient", "bend_tension_with_coal": False},
+                                     {"bend_model": "pan_by_pan", "lateral_height_mode": "plate"}])
+def test_affine_loop_equals_the_resistance_model(variant):
+    """The evaluator's affine form of F_z and the tensions is exact (the loop is linear)."""
+    import dataclasses
+
+    from scraperflow.fast import _affine_loop
+    from scraperflow.mechanics import LoadIntegrals, loop_resistances
+    from scraperflow.params import mech_params
+
+    p = dataclasses.replace(mech_params(case_study()), **variant)
+    rng = np.random.default_rng(5)
+    n = 50
+    lo = rng.uniform(0, 300, n)
+    hi = np.minimum(lo + 50, 340)
+    loads = LoadIntegrals(rng.uniform(0, 2e5, n), rng.uniform(0, 50, n), rng.uniform(0, 2e4, n),
+                          rng.uniform(0, 5, n), rng.uniform(0, 600, n), rng.uniform(0, 0.37, n))
+    ref = loop_resistances(p, lo, hi, loads)
+    got = _affine_loop(p, lo, hi, loads)
+    for name, value in zip(("total_n", "s1_n", "s2_n", "s3_n", "s4_n"), got):
+        np.testing.assert_allclose(value, getattr(ref, name), rtol=1e-11)
+
+
+@pytest.mark.parametrize("direction", ["against", "with"])
+def test_event_grid_is_exact_against_a_fine_uniform_grid(direction):
+    """Between events F_z is linear: the event grid matches 5001 uniform samples, and its peaks are the true maxima."""
+    d = case_study().model_dump()
+    d["shearer"]["direction"] = direction
+    d["numerics"]["quasi_steady_samples"] = 5001
+    s = scenario_from_dict(d)
+    rng = np.random.default_rng(11)
+    v = rng.uniform([2, 30, 30], [7, 100, 50], size=(300, 3)) / 60
+    ev = evaluate_batch(s, *v.T)
+    un = evaluate_batch(s, *v.T, time_grid="uniform")
+    np.testing.assert_allclose(ev.energy_j, un.energy_j, rtol=2e-6)
+    np.testing.assert_allclose(ev.no_load_energy_j, un.no_load_energy_j, rtol=1e-9)
+    assert np.all(ev.peak_power_w >= un.peak_power_w * (1 - 1e-12))
+    assert np.all(ev.max_chain_tension_n >= un.max_chain_tension_n * (1 - 1e-12))
+    np.testing.assert_allclose(ev.peak_power_w, un.peak_power_w, rtol=5e-4)
+    with pytest.raises(ValueError):
+        evaluate_batch(s, *v[:1].T, time_grid="adaptive")

@@ -7,20 +7,25 @@ time the load is therefore a step function with breakpoints at the images of the
 changes (drum starts, drum parks) along the characteristics. The integrals the resistance
 needs (∫M, ∫h², their partial sums up to the snake bend, M at the head) follow exactly
 from the breakpoints; only the loading-zone width (a ramp of width w, symmetric about each
-breakpoint) is neglected, which changes the energy by < 0.01 %. Everything is vectorised
-over (triples × time samples), in chunks that fit in cache.
+breakpoint) is neglected, which changes the energy by < 0.02 %. Between the times where a
+breakpoint meets a window edge or another drum's breakpoint, every input of the resistance is
+linear in t, and the resistance is affine in those inputs; evaluating at those event times
+makes the energy integral and the peaks exact. Everything is vectorised over
+(triples × event times), in chunks that fit in cache.
 
 Verified against :func:`scraperflow.model.run_pass` to ≤ 0.1 % (tests/validation, V8).
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from scraperflow import checks, cutting
 from scraperflow.mechanics import LoadIntegrals, electrical_power_w, loop_resistances
+from scraperflow.mechanics.tension import drive_split_extremes
 from scraperflow.mechanics import resistance as rz
 from scraperflow.model import lateral_height_m
 from scraperflow.params import CutParams, MechParams, cut_params, mech_params
@@ -96,6 +101,74 @@ def _drum_geometry(c: CutParams, direction: int):
     return drums
 
 
+def _epoch_times(x0: float, direction: int, length_m: float, v_q):
+    """Times τ_in (drum leaves its parking place) and τ_out (drum parks at the far end) [s].
+
+    Notes
+    -----
+    The unclipped drum position is X(t) = x0 + σ v_q t; τ_in is when X enters (0, L) (0 if it
+    starts inside), τ_out when it leaves (beyond T_pass if it never does).
+    """
+    if direction == 1:
+        tau_in = np.maximum(-x0 / v_q, 0.0) if x0 < 0 else 0.0 * v_q
+        tau_out = (length_m - x0) / v_q
+    else:
+        tau_in = np.maximum((x0 - length_m) / v_q, 0.0) if x0 > length_m else 0.0 * v_q
+        tau_out = x0 / v_q
+    return tau_in, tau_out
+
+
+def _event_times(c: CutParams, p: MechParams, direction: int, v_q, v_c, dx: float):
+    """Every time at which a load integral or a bend end can change slope, sorted, (n, P) [s].
+
+    Notes
+    -----
+    Between these times every input of the resistance is linear in t (breakpoints move on
+    straight characteristics, windows are fixed or move with the shearer), so F_z(t) is
+    piecewise linear and the trapezoid rule on these points integrates it exactly; its
+    maximum lies on one of them. Candidates (a superset is harmless): the epoch changes of
+    both drums, the bend clipping time L_b/v_q, the crossings of every breakpoint line with
+    every window edge (0, L, L − Δx, x_b0) and with every breakpoint line of the other drum.
+    """
+    L = c.length_m
+    t_pass = L / v_q
+    lines_by_drum = []
+    specials = [np.zeros_like(v_q), t_pass, p.snake_length_m / v_q]
+    for x0, _share, kinds in _drum_geometry(c, direction):
+        tau_in, tau_out = _epoch_times(x0, direction, L, v_q)
+        specials += [tau_in, tau_out]
+        if not kinds:
+            continue
+        u = direction * v_q
+
+        def x_d(tau):
+            return np.clip(x0 + u * tau, 0.0, L)
+
+        lines_by_drum.append([
+            (x0 + 0.0 * v_q, u),  # drum moving
+            (x_d(tau_in) - v_c * tau_in, v_c),  # coal laid when the drum started
+            (x_d(tau_out) - v_c * tau_out, v_c),  # coal laid when the drum parked
+            (np.clip(x0, 0.0, L) + 0.0 * v_q, v_c),  # the first coal
+        ])
+    zero = np.zeros_like(v_q)
+    windows = [(zero, zero), (zero + L, zero), (zero + L - dx, zero)]
+    windows.append((zero + L, -v_q) if direction == -1 else (zero - p.snake_length_m, v_q))  # x_b0
+
+    def crossing(l1, l2):
+        (a1, s1), (a2, s2) = l1, l2
+        ds = s1 - s2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(ds != 0.0, (a2 - a1) / np.where(ds != 0.0, ds, 1.0), 0.0)
+
+    times = list(specials)
+    for lines in lines_by_drum:
+        times += [crossing(ln, w) for ln in lines for w in windows]
+    if len(lines_by_drum) == 2:
+        times += [crossing(a, b) for a in lines_by_drum[0] for b in lines_by_drum[1]]
+    t = np.clip(np.column_stack(times), 0.0, t_pass[:, None])
+    return np.sort(t, axis=1)
+
+
 def _ov(a, b, lo, hi):
     """|[a, b] ∩ [lo, hi]| (elementwise)."""
     return np.maximum(0.0, np.minimum(b, hi) - np.maximum(a, lo))
@@ -111,12 +184,7 @@ def _load_integrals(c: CutParams, p: MechParams, direction: int, v_q, v_c, rate,
         if not kinds:
             continue
         u = direction * vq
-        if direction == 1:
-            tau_in = np.clip(-x0 / vq, 0.0, None) if x0 < 0 else 0.0 * vq
-            tau_out = (L - x0) / vq
-        else:
-            tau_in = np.clip((x0 - L) / vq, 0.0, None) if x0 > L else 0.0 * vq
-            tau_out = x0 / vq
+        tau_in, tau_out = _epoch_times(x0, direction, L, vq)
 
         def image(tau):
             tt = np.minimum(tau, t)
@@ -165,31 +233,74 @@ def _load_integrals(c: CutParams, p: MechParams, direction: int, v_q, v_c, rate,
     )
 
 
-def _direction_batch(c: CutParams, p: MechParams, direction: int, v_q, v_j, rate):
+def _direction_batch(c: CutParams, p: MechParams, direction: int, v_q, v_j, rate, time_grid: str):
     """Energy, no-load energy, peak electrical power and max tension for one direction."""
     L = c.length_m
-    k = c.samples
     v_c = c.coal_velocity_ratio * v_j
     t_pass = L / v_q
-    frac = np.linspace(0.0, 1.0, k)
-    t = t_pass[:, None] * frac[None, :]
+    dx = L / max(2, int(round(L / c.dx_m)))
+    if time_grid == "events":
+        t = _event_times(c, p, direction, v_q, v_c, dx)
+    else:  # K equally spaced samples (docs/model.md §3.4)
+        t = t_pass[:, None] * np.linspace(0.0, 1.0, c.samples)[None, :]
     x_s = np.clip((0.0 if direction == 1 else L) + direction * v_q[:, None] * t, 0.0, L)
     lo, hi = rz.bend_section_m(x_s, direction=direction, snake_length_m=p.snake_length_m, length_m=L)
-    dx = L / max(2, int(round(L / c.dx_m)))
     loads = _load_integrals(c, p, direction, v_q, v_c, rate, t, lo, dx)
-    res = loop_resistances(p, lo, hi, loads)
-    p_el = electrical_power_w(res.total_n, v_j[:, None], drive_efficiency=p.drive_efficiency)
-    w_trap = np.full(k, 1.0)
-    w_trap[[0, -1]] = 0.5
-    dt = t_pass / (k - 1)
-    energy = p.energy_factor * (p_el @ w_trap) * dt
+    total, s1, s2, s3, s4 = _affine_loop(p, lo, hi, loads)
+    s_max, _ = drive_split_extremes(p, s1, s2, s3, s4, total)
+    p_el = electrical_power_w(total, v_j[:, None], drive_efficiency=p.drive_efficiency)
+    dt = np.diff(t, axis=1)
+    energy = p.energy_factor * 0.5 * np.sum(dt * (p_el[:, 1:] + p_el[:, :-1]), axis=1)
     # empty conveyor: F_z is affine in the bend ends, F0 = c0 + c_lo x_b0 + c_hi x_b1 (exact)
     c0, c_lo, c_hi = _no_load_coefficients(p)
-    f_empty_dt = (c0 * w_trap.sum() + c_lo * (lo @ w_trap) + c_hi * (hi @ w_trap)) * dt
+    f0 = c0 + c_lo * lo + c_hi * hi
+    f_empty_dt = 0.5 * np.sum(dt * (f0[:, 1:] + f0[:, :-1]), axis=1)
     no_load = p.energy_factor * electrical_power_w(f_empty_dt, v_j, drive_efficiency=p.drive_efficiency)
-    return energy, no_load, p_el.max(axis=1), res.s_max_n.max(axis=1)
+    return energy, no_load, p_el.max(axis=1), s_max.max(axis=1)
 
 
+@functools.lru_cache(maxsize=32)
+def _loop_coefficients(p: MechParams) -> np.ndarray:
+    """F_z, S1, S2, S3, S4 as affine functions of the bend ends and the load integrals.
+
+    Returns
+    -------
+    numpy.ndarray, shape (5, 9)
+        Rows F_z, S1..S4; columns: constant, then x_b0, x_b1, ∫M, ∫h², ∫_0^{x_b0}M,
+        ∫_0^{x_b0}h², M_L, h_L² (units N and N per unit of each variable).
+
+    Notes
+    -----
+    Every resistance and tension of :func:`~scraperflow.mechanics.loop_resistances` is linear in
+    these variables (the tail-wheel factor and the capstan factors are constants), so nine
+    evaluations give the exact coefficients; only the drive split's max/min is nonlinear.
+    """
+    # typical magnitudes of each variable, so the differences are not lost to round-off
+    scale = np.array([100.0, 100.0, 1e5, 10.0, 1e4, 1.0, 100.0, 0.1])
+    x = np.vstack([np.zeros(8), np.diag(scale)])
+    loads = LoadIntegrals(x[:, 2], x[:, 3], x[:, 4], x[:, 5], x[:, 6], np.sqrt(x[:, 7]))
+    res = loop_resistances(p, x[:, 0], x[:, 1], loads)
+    rows = np.array([res.total_n, res.s1_n, res.s2_n, res.s3_n, res.s4_n])
+    return np.hstack([rows[:, :1], (rows[:, 1:] - rows[:, :1]) / scale[None, :]])
+
+
+def _affine_loop(p: MechParams, lo, hi, loads: LoadIntegrals):
+    """F_z, S1, S2, S3, S4 [N] from the affine coefficients (same values as loop_resistances)."""
+    coef = _loop_coefficients(p)
+    h_l = np.asarray(loads.head_height_m)
+    variables = (lo, hi, loads.total_mass_kg, loads.lateral_h2_m3, loads.mass_below_bend_kg,
+                 loads.lateral_h2_below_bend_m3, loads.head_load_kg_per_m, h_l * h_l)
+    out = []
+    for row in coef:
+        acc = np.full(np.shape(lo), row[0])
+        for c_i, v in zip(row[1:], variables):
+            if c_i != 0.0:
+                acc += c_i * v
+        out.append(acc)
+    return out
+
+
+@functools.lru_cache(maxsize=32)
 def _no_load_coefficients(p: MechParams):
     """F_z of the empty conveyor as c0 + c_lo x_b0 + c_hi x_b1 [N, N/m, N/m]."""
     zero = np.zeros(3)
@@ -200,7 +311,7 @@ def _no_load_coefficients(p: MechParams):
 
 
 def evaluate_batch(scenario: Scenario, haulage_speed_m_per_s, chain_speed_m_per_s, drum_speed_r_per_s, *,
-                   chunk: int = 256) -> BatchResult:
+                   chunk: int = 256, time_grid: str = "events") -> BatchResult:
     """Evaluate many operating points at once with the closed-form CFL = 1 solution.
 
     Parameters
@@ -210,6 +321,10 @@ def evaluate_batch(scenario: Scenario, haulage_speed_m_per_s, chain_speed_m_per_
         v_q [m/s], v_j [m/s], n [r/s]; broadcast to a common shape (n,).
     chunk : int
         Triples per vectorised chunk (cache-sized work arrays).
+    time_grid : {"events", "uniform"}
+        ``events`` (default): the load integrals at every time where one of them changes slope,
+        so the energy integral and the peaks are exact; ``uniform``: K =
+        ``numerics.quasi_steady_samples`` equally spaced samples (docs/model.md §3.4).
 
     Returns
     -------
@@ -217,8 +332,8 @@ def evaluate_batch(scenario: Scenario, haulage_speed_m_per_s, chain_speed_m_per_
 
     Notes
     -----
-    Time samples: K = ``numerics.quasi_steady_samples`` equally spaced on [0, T_pass]; energy by
-    the trapezoid rule. Exact for ξ constant, k_d = 0, pulsation off (the vane pulsation changes
+    Energy by the trapezoid rule on the time grid; with ``events`` it is exact, since F_z(t) is
+    piecewise linear between the events. Exact for ξ constant, k_d = 0, pulsation off (the vane pulsation changes
     the energy by far less than 0.1 %: its wavelength on the chain is shorter than a flight
     pitch); loading zones treated as points. ``shearer.direction = "both"`` averages the two
     directions' energies and takes the worse of their checks.
@@ -226,6 +341,8 @@ def evaluate_batch(scenario: Scenario, haulage_speed_m_per_s, chain_speed_m_per_
     vq, vj, nd = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float))
                                        for a in (haulage_speed_m_per_s, chain_speed_m_per_s, drum_speed_r_per_s)))
     vq, vj, nd = (np.ascontiguousarray(a).ravel() for a in (vq, vj, nd))
+    if time_grid not in ("events", "uniform"):
+        raise ValueError(f"time_grid must be 'events' or 'uniform', got {time_grid!r}")
     for name, arr in (("haulage_speed_m_per_s", vq), ("chain_speed_m_per_s", vj), ("drum_speed_r_per_s", nd)):
         if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
             raise ValueError(f"{name} must be finite and > 0")
@@ -248,7 +365,7 @@ def evaluate_batch(scenario: Scenario, haulage_speed_m_per_s, chain_speed_m_per_
         idx = np.nonzero(ok)[0]
         for s0 in range(0, idx.size, chunk):
             sel = idx[s0:s0 + chunk]
-            e, e0, pk, sm = _direction_batch(c, p, sigma, vq[sel], vj[sel], rate[sel])
+            e, e0, pk, sm = _direction_batch(c, p, sigma, vq[sel], vj[sel], rate[sel], time_grid)
             energy[sel] += e / len(c.directions)
             no_load[sel] += e0 / len(c.directions)
             peak_el[sel] = np.maximum(peak_el[sel], pk)

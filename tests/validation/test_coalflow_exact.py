@@ -117,7 +117,7 @@ def test_v3_steady_load_within_one_percent_beyond_diffusion_length(cfl, directio
     else:
         region = (x > xs + 6.0 + delta) & (x < min(L, 6.0 + VC * t) - delta)
     assert region.sum() > 100
-    np.testing.assert_allclose(res.final_kg_per_m[region], q, rtol=0.01)
+    np.testing.assert_allclose(res.final_kg_per_m[region], q, rtol=0.005)  # issue: 0.5 %; MODEL V3: 1 %
 
 
 def test_v4_paper_scheme_is_unstable_where_upwind_is_bounded():

@@ -1,0 +1,81 @@
+"""``scraperflow dem run|read`` and ``scraperflow validate`` on the committed sample case."""
+
+import json
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from scraperflow.cli import main
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "dem"
+
+
+@pytest.fixture()
+def case_dir(tmp_path):
+    dest = tmp_path / "sample_case"
+    shutil.copytree(DATA / "sample_case", dest)
+    return dest
+
+
+def test_commands_are_registered():
+    r = CliRunner().invoke(main, ["--help"])
+    assert r.exit_code == 0 and "dem" in r.output and "validate" in r.output
+    r = CliRunner().invoke(main, ["dem", "--help"])
+    assert "run" in r.output and "read" in r.output
+
+
+def test_dem_read(case_dir):
+    r = CliRunner().invoke(main, ["dem", "read", str(case_dir)])
+    assert r.exit_code == 0, r.output
+    assert "mass balance error" in r.output and "218.8 kg" in r.output
+    series = pd.read_csv(case_dir / "analysis" / "series.csv", comment="#")
+    assert list(series.columns[:3]) == ["t_s", "bed_kg", "on_trough_kg"] and len(series) == 9
+    prof = pd.read_csv(case_dir / "analysis" / "profiles.csv", comment="#")
+    assert prof.shape == (3, 7)
+    summary = json.loads((case_dir / "analysis" / "summary.json").read_text())
+    assert summary["mass_balance"]["inserted_kg"] == pytest.approx(218.802)
+
+
+def test_validate_with_xi(case_dir, tmp_path):
+    out = tmp_path / "val"
+    r = CliRunner().invoke(main, ["validate", str(case_dir), "--xi", "0.9", "--whole-run", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "K-S p" in r.output and "total_coal_quantity" in r.output
+    tab = pd.read_csv(out / "table4.csv", comment="#")
+    assert set(tab["quantity"]) == {"total_coal_quantity", "spatial_distribution", "temporal_variation"}
+    assert (tab["xi"] == 0.9).all()
+    assert (out / "sample_case_model_table4.png").is_file()
+    doc = json.loads((out / "validation.json").read_text())
+    assert doc["xi"] == 0.9 and doc["package"] == "scraperflow"
+
+
+def test_validate_calibrate(case_dir, tmp_path):
+    out = tmp_path / "cal"
+    r = CliRunner().invoke(main, ["validate", str(case_dir), "--calibrate", "--whole-run", "--no-figures",
+                                  "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "calibrated coal velocity ratio xi" in r.output
+    cal = json.loads((out / "calibration.json").read_text())
+    assert 0.5 <= cal["coal_velocity_ratio"] <= 1.0
+    tab = pd.read_csv(out / "table4.csv", comment="#")
+    assert sorted(set(tab["xi"].round(6))) == sorted({1.0, round(cal["coal_velocity_ratio"], 6)})
+    r2 = CliRunner().invoke(main, ["validate", str(case_dir), "--calibration", str(out / "calibration.json"),
+                                   "--no-figures", "--out", str(tmp_path / "again")])
+    assert r2.exit_code == 0, r2.output
+
+
+def test_cli_errors(tmp_path, monkeypatch, case_dir):
+    r = CliRunner().invoke(main, ["validate", str(tmp_path / "nothing")])
+    assert r.exit_code == 1 and "no manifest.json" in r.output
+    r = CliRunner().invoke(main, ["validate", str(case_dir), "--holdout", str(case_dir)])
+    assert r.exit_code == 2 and "--holdout needs --calibrate" in r.output
+    r = CliRunner().invoke(main, ["validate", str(case_dir), "--xi", "0.9", "--calibrate"])
+    assert r.exit_code == 2
+    r = CliRunner().invoke(main, ["dem", "run", "--duration", "0", "--out", str(tmp_path / "x")])
+    assert r.exit_code == 2 and "duration_s" in r.output
+    monkeypatch.setenv("PATH", str(tmp_path))
+    r = CliRunner().invoke(main, ["dem", "run", "--duration", "10", "--out", str(tmp_path / "y")])
+    assert r.exit_code == 1 and "apt-get install" in r.output

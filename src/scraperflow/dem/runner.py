@@ -12,6 +12,7 @@ import hashlib
 import os
 import shutil
 import subprocess
+import tempfile
 import sys
 import threading
 import time
@@ -86,7 +87,9 @@ def find_engine(n_procs: int | None = None) -> Engine:
     mpirun = shutil.which("mpirun")
     n = available_cores() if n_procs is None else max(1, int(n_procs))
     try:
-        head = subprocess.run([exe, "-h"], capture_output=True, text=True, timeout=30).stdout.splitlines()
+        with tempfile.TemporaryDirectory() as scratch:  # `liggghts -h` writes log.liggghts into its cwd
+            head = subprocess.run([exe, "-h"], capture_output=True, text=True, timeout=30,
+                                  cwd=scratch).stdout.splitlines()
         version = next((ln.strip() for ln in head if "LIGGGHTS" in ln), "unknown")
     except (OSError, subprocess.SubprocessError):
         version = "unknown"

@@ -134,14 +134,7 @@ def _design_frame(fit: RsmFit, runs: np.ndarray) -> pd.DataFrame:
 
 
 def run_rsm(scenario_file, runs_file, response, model, transform, center_points, out_dir) -> None:
-    """Response-surface analysis (Box–Behnken design, OLS fit, Type III ANOVA, figures).
-
-    Without --runs, evaluates RESPONSE with the model at a Box–Behnken design over the
-    scenario's speed bounds (v_q, v_j, n). With --runs, reads the runs from a CSV with columns
-    haulage_speed_m_per_min, chain_speed_m_per_min, drum_speed_r_per_min (or the paper's
-    vq_m_per_min, vj_m_per_min, n_r_per_min) and the response column (e_1e9_j is read as
-    energy_j = value × 10⁹ J).
-    """
+    """Run ``scraperflow rsm`` with the parsed options (see :func:`scraperflow.cli.rsm.rsm`)."""
     scenario = load_scenario(scenario_file)
     factors = factors_from_scenario(scenario)
     if runs_file is not None:

@@ -83,9 +83,14 @@ def write_json(path: str | Path, payload: dict[str, Any]) -> Path:
 
 
 def write_csv(path: str | Path, frame, *, header_comment: str | None = None) -> Path:
-    """Write a pandas DataFrame as CSV atomically (optional ``#`` comment line first)."""
+    """Write a pandas DataFrame as CSV atomically.
+
+    The file starts with ``#`` comment lines: the package and schema versions, then
+    ``header_comment`` (read back with ``pandas.read_csv(path, comment="#")``).
+    """
     with atomic_path(path) as tmp:
         with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            fh.write(f"# scraperflow {__version__}; schema_version {SCHEMA_VERSION}\n")
             if header_comment:
                 for line in header_comment.splitlines():
                     fh.write(f"# {line}\n")

@@ -99,8 +99,9 @@ def test_paper_table10_reproduces_table11(tmp_path):
     assert coef["coded"][1]["coefficient"] == pytest.approx(-22823.7, abs=0.1)
     assert coef["natural"][1]["term"] == "v_q"
     design = (out / "design.csv").read_text().splitlines()
-    assert design[1].startswith("run,haulage_speed_m_per_min")
-    assert len(design) == 2 + 13
+    assert design[0].startswith("# scraperflow ") and "schema_version 1" in design[0]
+    assert design[2].startswith("run,haulage_speed_m_per_min")
+    assert len(design) == 3 + 13
 
 
 def test_model_path_sa_with_replicated_centres(tmp_path):

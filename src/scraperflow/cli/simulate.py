@@ -130,7 +130,7 @@ def simulate(scenario_file, haulage, chain, drum, profile, profile_times, positi
             "scenario": scenario.model_dump(),
         })
         write_csv(out.file("timeseries.csv"), _timeseries(result),
-                  header_comment=f"scraperflow simulate time series; schema_version 1; scenario {scenario.name}")
+                  header_comment=f"scraperflow simulate time series; scenario {scenario.name}")
         arrays = {"x_m": result.passes[0].flow.grid.centres_m}
         for ps in result.passes:
             key = _DIR_KEY[ps.direction]

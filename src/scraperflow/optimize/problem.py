@@ -18,7 +18,6 @@ from the fast evaluator.
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -50,10 +49,6 @@ _EXTRA_FIELDS = (
 )
 
 
-class EnergyModelUnavailableError(InputError):
-    """The selected ``optimization.energy_model`` needs a model module that is not available."""
-
-
 @dataclass(frozen=True)
 class ModelOutputs:
     """What an energy source returns for a batch of speed triples.
@@ -76,21 +71,10 @@ class ModelOutputs:
 EnergySource = Callable[..., ModelOutputs]
 
 
-def _import_optional(module: str, what: str):
-    try:
-        return importlib.import_module(module)
-    except ModuleNotFoundError as err:
-        if err.name != module:
-            raise
-        raise EnergyModelUnavailableError(
-            f"optimization.energy_model: {what} needs {module}, which is not available in this "
-            'installation; use energy_model = "rsm_table11" (the paper\'s response surface) instead'
-        ) from None
-
-
 def _fast_outputs(scenario, v_q, v_j, n, needed: tuple[str, ...]) -> ModelOutputs:
-    fast = _import_optional("scraperflow.fast", '"quasi_steady"')
-    res = fast.evaluate_batch(scenario, v_q, v_j, n)
+    from scraperflow.fast import evaluate_batch
+
+    res = evaluate_batch(scenario, v_q, v_j, n)
     extras = {k: np.asarray(getattr(res, k), dtype=float) for k in _EXTRA_FIELDS if hasattr(res, k)}
     cons = {k: np.asarray(getattr(res, k), dtype=float) for k in needed}
     return ModelOutputs(energy_j=np.asarray(res.energy_j, dtype=float), constraints=cons, extras=extras)
@@ -115,7 +99,7 @@ def rsm_table11_source(scenario, v_q, v_j, n, needed: tuple[str, ...]) -> ModelO
 
 def dynamic_source(scenario, v_q, v_j, n, needed: tuple[str, ...]) -> ModelOutputs:
     """Energy and physical constraints from the finite-volume model, one pass per point (slow)."""
-    model = _import_optional("scraperflow.model", '"dynamic"')
+    from scraperflow import model
     energy = np.empty(len(v_q))
     cons = {k: np.empty(len(v_q)) for k in needed}
     extras = {k: np.empty(len(v_q)) for k in _EXTRA_FIELDS}

@@ -142,6 +142,14 @@ class _State:
     records: list[GenerationRecord] = field(default_factory=list)
 
 
+def _check_run_size(pop_size: int, n_generations: int) -> None:
+    """Population size N (even, ≥ 4) and generations G (≥ 1), as the loop needs them."""
+    if pop_size < 4 or pop_size % 2:
+        raise ValueError(f"pop_size must be even and >= 4, got {pop_size}")
+    if n_generations < 1:
+        raise ValueError(f"n_generations must be >= 1, got {n_generations}")
+
+
 class ArsbxEngine:
     """Ask/tell core of NSGA-II-ARSBX on plain arrays (no pymoo objects).
 
@@ -188,10 +196,7 @@ class ArsbxEngine:
         clamp_order: ClampOrder = "clamp_pm_clamp",
         rotation_normalise: bool = False,
     ):
-        if pop_size < 4 or pop_size % 2:
-            raise ValueError(f"pop_size must be even and >= 4, got {pop_size}")
-        if n_generations < 1:
-            raise ValueError(f"n_generations must be >= 1, got {n_generations}")
+        _check_run_size(pop_size, n_generations)
         if operator_mode not in ("arsbx", "sbx", "rsbx"):
             raise ValueError(f"unknown operator_mode {operator_mode!r}")
         if not isinstance(rng, np.random.Generator):
@@ -366,10 +371,7 @@ class NSGA2ARSBX(Algorithm):
         rotation_normalise: bool = False,
         **kwargs,
     ):
-        if pop_size < 4 or pop_size % 2:
-            raise ValueError(f"pop_size must be even and >= 4, got {pop_size}")
-        if n_generations < 1:
-            raise ValueError(f"n_generations must be >= 1, got {n_generations}")
+        _check_run_size(pop_size, n_generations)
         kwargs.setdefault("termination", MaximumFunctionCallTermination(pop_size * (n_generations + 1)))
         super().__init__(**kwargs)
         self._engine_args = dict(

@@ -5,7 +5,8 @@ Reads ``OUT/analysis/protocol.csv`` and ``campaign.json`` (written by
 bound, the seed noise floor, and the error and pass of every model; then the calibrations.
 This is how the tables of docs/dem.md are made.
 
-Run: ``python scripts/dem_tables.py OUT``
+Run: ``python scripts/dem_tables.py OUT [ANALYSIS]`` (ANALYSIS: the analysis folder, default
+``analysis``; ``analysis-plateau-constrained`` for ``--spill-fit plateau-constrained``)
 """
 
 from __future__ import annotations
@@ -23,11 +24,12 @@ def _num(v, unit="") -> str:
     return f"{v:+.3g}{unit}" if isinstance(v, float) else str(v)
 
 
-def main(out: str) -> None:
-    root = Path(out) / "analysis"
+def main(out: str, analysis: str = "analysis") -> None:
+    root = Path(out) / analysis
     frame = pd.read_csv(root / "protocol.csv", comment="#")
     camp = json.loads((root / "campaign.json").read_text())
     models = list(dict.fromkeys(frame.model))
+    print(f"spill fit: {camp.get('spill_fit', 'compartments')}")
     print(f"plan {camp['plan']}; training {', '.join(camp['training'])}; held-out {', '.join(camp['held_out'])}")
     c = camp["calibration_constant_ratio"]
     print(f"constant ratio: ξ = {c['xi']:.4f}")
@@ -66,4 +68,5 @@ def main(out: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "scraperflow-out/dem-campaign/heldout-r0.05")
+    main(sys.argv[1] if len(sys.argv) > 1 else "scraperflow-out/dem-campaign/heldout-r0.05",
+         *(sys.argv[2:3]))

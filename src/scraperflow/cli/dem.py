@@ -205,8 +205,13 @@ def read_cmd(case_dir: Path, bin_m: float, out: Path | None) -> None:
 @click.option("--workers", type=Count("workers", 1, 256), default=2, show_default=True, metavar="N",
               help="Workers of the LocalCluster when --executor dask has no --scheduler, in [1, 256].")
 @click.option("--analyse-only", is_flag=True, help="Only analyse the finished tasks (no runs).")
+@click.option("--spill-fit", type=click.Choice(["compartments", "plateau-constrained"]), default="compartments",
+              show_default=True,
+              help="Flight-spill fit: tracked compartment samples (MODEL §3.5, plateaus a cross-check), or the "
+                   "experiment that also fits the training plateaus' mass balance (written to "
+                   "OUT/analysis-plateau-constrained/).")
 @verbosity_options
-def campaign_cmd(plan, out, executor, scheduler, workers, analyse_only) -> None:
+def campaign_cmd(plan, out, executor, scheduler, workers, analyse_only, spill_fit) -> None:
     """Run a DEM validation campaign PLAN (a TOML plan file or a built-in: ci, heldout-r0.05,
     size-r0.07, size-r0.04).
 
@@ -242,14 +247,14 @@ def campaign_cmd(plan, out, executor, scheduler, workers, analyse_only) -> None:
             records = execute(p, root, executor=executor, scheduler=scheduler, workers=workers, on_done=done)
         n_done = sum(r.status == "done" for r in records)
         echo(f"tasks: {n_done} run, {len(records) - n_done} already finished (skipped)")
-    rep = analyse(p, root)
-    write_report(rep, root, records)
+    rep = analyse(p, root, spill_fit=spill_fit)
+    target = write_report(rep, root, records)
     for line in summary_lines(rep):
         echo(line)
     for run, by_model in rep.tables.items():
         if by_model:
             echo(format_protocol(by_model, title=f"\nprotocol, held-out run {run} (error = model - DEM)"))
-    echo(f"\ncampaign wall time {_time.perf_counter() - t0:.1f} s; wrote {root}/analysis/protocol.csv, campaign.json")
+    echo(f"\ncampaign wall time {_time.perf_counter() - t0:.1f} s; wrote {target}/protocol.csv, campaign.json")
 
 
 @main.command("validate")

@@ -28,6 +28,9 @@ from scraperflow.io import OutputDir, write_csv, write_json
 
 MODELS = ("constant_ratio", "flight_spill")
 ANALYSIS_DIR = "analysis"
+#: Spill-law fits :func:`analyse` offers, and the folder each writes to: MODEL.md §3.5 (compartment
+#: samples, the plateaus a cross-check) and the experiment with the plateau balances in the fit.
+SPILL_FITS = {"compartments": ANALYSIS_DIR, "plateau-constrained": "analysis-plateau-constrained"}
 PIPELINE_ONLY_NOTE = ("this plan tests the pipeline, not the physics: its particles are larger than the flights "
                       "(d/h_f > 1), so the flights cannot hold or spill coal as in the real conveyor")
 
@@ -46,8 +49,15 @@ def read_runs(plan: CampaignPlan, root: str | Path) -> dict[str, DemRun]:
     return out
 
 
-def analyse(plan: CampaignPlan, root: str | Path) -> CampaignReport:
-    """Calibrate on the training runs and score the held-out runs by the protocol (both models)."""
+def analyse(plan: CampaignPlan, root: str | Path, spill_fit: str = "compartments") -> CampaignReport:
+    """Calibrate on the training runs and score the held-out runs by the protocol (both models).
+
+    ``spill_fit`` (a key of :data:`SPILL_FITS`) chooses the flight-spill fit: "compartments"
+    (MODEL.md §3.5) or "plateau-constrained" (:func:`scraperflow.dem.spill.calibrate_spill` with
+    ``plateau_constraint=True``).
+    """
+    if spill_fit not in SPILL_FITS:
+        raise CampaignError(f"spill fit {spill_fit!r}: one of {', '.join(SPILL_FITS)}")
     runs = read_runs(plan, root)
     train = [runs[r.name] for r in plan.by_role("training")]
     held = plan.by_role("held-out")
@@ -64,7 +74,8 @@ def analyse(plan: CampaignPlan, root: str | Path) -> CampaignReport:
         plateaus[str(r.folder)] = plateau_of(obs, protocol_context(r.case, obs.frame_t_s))
     spill = None
     try:
-        spill = calibrate_spill(train, plateaus_kg_per_m=plateaus)
+        spill = calibrate_spill(train, plateaus_kg_per_m=plateaus,
+                                plateau_constraint=spill_fit == "plateau-constrained")
         closures["flight_spill"] = spill.closure
     except SpillFitError as err:
         notes.append(f"flight_spill: no spill-law fit ({err})")
@@ -92,7 +103,7 @@ def analyse(plan: CampaignPlan, root: str | Path) -> CampaignReport:
             errors[h.name][model] = e
             tables[h.name][model] = judge(e, floor)
     payload = {
-        "plan": plan.name, "plan_file": plan.source, "tests_physics": plan.tests_physics,
+        "plan": plan.name, "plan_file": plan.source, "tests_physics": plan.tests_physics, "spill_fit": spill_fit,
         "training": [r.name for r in plan.by_role("training")], "held_out": [r.name for r in held],
         "calibration_constant_ratio": cal.to_dict(),
         "calibration_flight_spill": spill.to_dict() if spill is not None else None,
@@ -116,8 +127,9 @@ def protocol_frame(report: CampaignReport) -> pd.DataFrame:
 
 
 def write_report(report: CampaignReport, root: str | Path, records=None) -> Path:
-    """Write ``analysis/`` (protocol.csv, campaign.json) as a whole (atomic replace)."""
-    target = Path(root) / ANALYSIS_DIR
+    """Write ``analysis/`` (protocol.csv, campaign.json) as a whole (atomic replace); the
+    plateau-constrained experiment goes to its own folder (:data:`SPILL_FITS`)."""
+    target = Path(root) / SPILL_FITS[report.payload.get("spill_fit", "compartments")]
     with OutputDir(target, option="--out") as od:
         write_csv(od.file("protocol.csv"), protocol_frame(report),
                   header_comment="DEM validation protocol (DEM.md): model vs DEM on the held-out runs")

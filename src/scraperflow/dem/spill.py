@@ -26,6 +26,11 @@ from scraperflow.errors import InputError
 
 #: Frames further apart than this are not paired [s].
 MAX_FRAME_GAP_S = 1.0 + 1e-9
+#: Weight of the plateau mass balances in the joint fit, relative to all compartment samples together [-].
+#: The fit is then lexicographic in effect: the training plateaus are honoured first (the fitted
+#: closure moves by < 1e-3 in β and < 0.5 kg/m in δ between 30 and 100), the compartment samples
+#: shape what the plateaus leave free.
+PLATEAU_WEIGHT = 100.0
 #: Samples needed beyond the onset M* + δ for β and δ to be determined separately [-].
 MIN_BEYOND_ONSET = 10
 
@@ -187,6 +192,11 @@ class SpillFit:
     samples_beyond_onset : int
         Samples with M_k > M* + δ, on the linear branch of G [-]. With fewer than
         ``MIN_BEYOND_ONSET`` only (1 − β)/δ is determined, not β and δ apart (:attr:`identified`).
+    plateau_constrained : bool
+        Whether the training plateaus' mass balances were part of the fit (:func:`fit_spill`).
+    alternative : (FlightSpill, float), optional
+        The other fit (plateau-constrained when this one is not, and vice versa) and its RMS of
+        the compartment samples [kg/s], for comparison; None without training plateaus.
     """
 
     closure: FlightSpill
@@ -198,6 +208,8 @@ class SpillFit:
     diameter_over_flight_height: dict[str, float] = field(default_factory=dict)
     plateau_check: dict[str, dict] = field(default_factory=dict)
     samples_beyond_onset: int = 0
+    plateau_constrained: bool = False
+    alternative: tuple[FlightSpill, float] | None = None
 
     @property
     def identified(self) -> bool:
@@ -216,21 +228,48 @@ class SpillFit:
                 "load_range_kg_per_m": list(self.load_range_kg_per_m), "forward_fraction": self.forward_fraction,
                 "training": list(self.training), "diameter_over_flight_height": dict(self.diameter_over_flight_height),
                 "plateau_check": dict(self.plateau_check), "samples_beyond_onset": self.samples_beyond_onset,
-                "identified": self.identified}
+                "identified": self.identified, "plateau_constrained": self.plateau_constrained,
+                "alternative_fit": None if self.alternative is None else {
+                    "plateau_constrained": not self.plateau_constrained,
+                    "surcharge_speed_ratio": self.alternative[0].surcharge_speed_ratio,
+                    "flight_held_load_kg_per_m": self.alternative[0].flight_held_load_kg_per_m,
+                    "spill_transition_kg_per_m": self.alternative[0].spill_transition_kg_per_m,
+                    "rms_kg_per_s": self.alternative[1]}}
 
 
-def fit_spill(samples: SpillSamples, *, start=(0.8, 100.0, 50.0)) -> tuple[FlightSpill, float]:
-    """Least squares of g_k = v_j (1 − β) G(M_k; M*, δ) over the pooled samples.
+def fit_spill(samples: SpillSamples, *, start=(0.8, 100.0, 50.0),
+              plateaus: PlateauBalance | None = None) -> tuple[FlightSpill, float]:
+    """Least squares of g_k = v_j (1 − β) G(M_k; M*, δ) over the pooled samples, optionally jointly
+    with the plateau mass balances of the training runs.
+
+    Parameters
+    ----------
+    samples : SpillSamples
+        The compartment samples (step 1 of the calibration).
+    start : tuple of float
+        Starting (β [-], M* [kg/m], δ [kg/m]).
+    plateaus : PlateauBalance, optional
+        Training plateaus q_r with their feed Q̄_r, σ_r v_q,r and v_j,r. Each adds the residual
+        of its mass balance, r_r = f(q_r) − (Q̄_r + σ_r v_q,r q_r) [kg/s], weighted by
+        ``PLATEAU_WEIGHT`` × √(N_samples / N_plateaus): the plateau set weighs 100² times as much
+        as all compartment samples together, so the plateaus are matched first.
 
     Returns
     -------
     (FlightSpill, float)
-        The fitted closure and the RMS residual [kg/s].
+        The fitted closure and the RMS residual of the compartment samples [kg/s].
 
     Raises
     ------
     SpillFitError
         Fewer than 6 samples, or no sample with back-spill.
+
+    Notes
+    -----
+    Without plateaus this is step (1) of MODEL.md §3.5, the calibration the package uses. The
+    plateau term makes step (2), the plateau cross-check, part of the fit: an experiment
+    (docs/dem.md), since the compartment law alone leaves the plateaus of the training runs
+    1.7–2.4 % slower than their mass balance at r = 0.05 m. Only training runs enter either term.
     """
     if len(samples) < 6:
         raise SpillFitError(f"the spill fit needs at least 6 compartment samples, got {len(samples)}")
@@ -238,41 +277,107 @@ def fit_spill(samples: SpillSamples, *, start=(0.8, 100.0, 50.0)) -> tuple[Fligh
         raise SpillFitError("no compartment lost coal over its rear flight: no spill to fit")
     m, g, v = samples.load_kg_per_m, samples.back_flux_kg_per_s, samples.chain_speed_m_per_s
     m_top = float(np.max(m))
+    weight = 0.0 if plateaus is None or len(plateaus) == 0 else \
+        PLATEAU_WEIGHT * math.sqrt(len(samples) / len(plateaus))
 
-    def model(p):
+    def closure(p):
         b, ms, d = p
-        return FlightSpill(min(max(b, 1e-6), 1.0), max(ms, 0.0), max(d, 0.0)).back_spill_flux(m, v)
+        return FlightSpill(min(max(b, 1e-6), 1.0), max(ms, 0.0), max(d, 0.0))
 
-    res = least_squares(lambda p: model(p) - g, x0=np.array(start, float),
+    def residuals(p):
+        c = closure(p)
+        r = c.back_spill_flux(m, v) - g
+        if weight > 0:
+            r = np.concatenate([r, weight * plateaus.residual_kg_per_s(c)])
+        return r
+
+    res = least_squares(residuals, x0=np.array(start, float),
                         bounds=([1e-6, 0.0, 0.0], [1.0, m_top, m_top]), x_scale=[0.1, 50.0, 50.0])
-    b, ms, d = (float(v_) for v_ in res.x)
-    return FlightSpill(b, ms, d), float(np.sqrt(np.mean(res.fun ** 2)))
+    fit = closure([float(v_) for v_ in res.x])
+    return fit, float(np.sqrt(np.mean((fit.back_spill_flux(m, v) - g) ** 2)))
 
 
-def calibrate_spill(train: list[DemRun], *, plateaus_kg_per_m: dict[str, float] | None = None) -> SpillFit:
-    """Fit the spill law on the training runs (pooled) with the plateau cross-check (2) and d/h_f (4).
+@dataclass(frozen=True)
+class PlateauBalance:
+    """Plateaus of training runs and what their mass balance needs (step 2 of MODEL.md §3.5).
 
-    ``plateaus_kg_per_m`` (by case folder) are the DEM plateaus for the cross-check; runs
-    without one are left out of it.
+    Attributes
+    ----------
+    load_kg_per_m : ndarray
+        DEM plateau q_r [kg/m].
+    feed_rate_kg_per_s : ndarray
+        Q̄_r [kg/s].
+    relative_speed_m_per_s : ndarray
+        σ_r v_q,r [m/s] (the loading zone's velocity).
+    chain_speed_m_per_s : ndarray
+        v_j,r [m/s].
+    """
+
+    load_kg_per_m: np.ndarray
+    feed_rate_kg_per_s: np.ndarray
+    relative_speed_m_per_s: np.ndarray
+    chain_speed_m_per_s: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.load_kg_per_m)
+
+    def residual_kg_per_s(self, closure: FlightSpill) -> np.ndarray:
+        """f(q_r) − (Q̄_r + σ_r v_q,r q_r) [kg/s]: zero when the closure carries the plateau's feed.
+
+        Notes
+        -----
+        Behind a source of rate Q̄ moving at σ v_q the steady state satisfies
+        f(q) − σ v_q q = Q̄ (§3.5), i.e. ξ(q) = (Q̄/q + σ v_q)/v_j = ξ_plateau.
+        """
+        q = self.load_kg_per_m
+        return closure.flux(q, self.chain_speed_m_per_s) - (self.feed_rate_kg_per_s + self.relative_speed_m_per_s * q)
+
+
+def calibrate_spill(train: list[DemRun], *, plateaus_kg_per_m: dict[str, float] | None = None,
+                    plateau_constraint: bool = False) -> SpillFit:
+    """Fit the spill law on the training runs (pooled) with the plateau balance (2) and d/h_f (4).
+
+    Parameters
+    ----------
+    train : list of DemRun
+        Training runs only (held-out runs are never fitted).
+    plateaus_kg_per_m : dict of str to float, optional
+        DEM plateaus of the training runs [kg/m], by case folder; runs without one are left out of
+        the plateau term and the cross-check.
+    plateau_constraint : bool
+        False (default, MODEL.md §3.5): the compartment samples only, the plateaus a cross-check.
+        True: the compartment samples jointly with the plateau mass balances (:func:`fit_spill`
+        with ``plateaus``). The other fit is reported beside it (:attr:`SpillFit.alternative`).
     """
     if not train:
         raise SpillFitError("the spill fit needs at least one training run")
     parts = [run_spill_samples(r) for r in train]
     s = SpillSamples.concat(parts)
-    closure, rms = fit_spill(s)
+    with_q = [(r, (plateaus_kg_per_m or {}).get(str(r.folder), math.nan)) for r in train]
+    with_q = [(r, q) for r, q in with_q if math.isfinite(q) and q > 0]
+    bal = PlateauBalance(*(np.array(a, dtype=float) for a in zip(*[
+        (q, r.case.feed_rate_kg_per_s, r.case.direction * r.case.haulage_speed_m_per_s, r.case.chain_speed_m_per_s)
+        for r, q in with_q]))) if with_q else None
+    alone = fit_spill(s)
+    joint = None if bal is None else fit_spill(s, plateaus=bal, start=(alone[0].surcharge_speed_ratio,
+                                                                        alone[0].flight_held_load_kg_per_m,
+                                                                        alone[0].spill_transition_kg_per_m))
+    if plateau_constraint and joint is None:
+        raise SpillFitError("a plateau-constrained spill fit needs the plateau of at least one training run")
+    (closure, rms), other = (joint, alone) if plateau_constraint else (alone, joint)
     back = float(np.sum(s.back_flux_kg_per_s))
     fwd = float(np.sum(s.forward_flux_kg_per_s))
     check = {}
-    for r in train:
+    for r, q in with_q:
         c = r.case
-        q = (plateaus_kg_per_m or {}).get(str(r.folder), math.nan)
-        if math.isfinite(q) and q > 0:
-            xi_p = (c.feed_rate_kg_per_s / q + c.direction * c.haulage_speed_m_per_s) / c.chain_speed_m_per_s
-            xi_fit = float(1.0 - (1.0 - closure.surcharge_speed_ratio) * closure.spill(q) / q)
-            check[str(r.folder)] = {"plateau_kg_per_m": q, "xi_plateau": xi_p, "xi_fit": xi_fit,
-                                    "difference": xi_fit - xi_p}
+        xi_p = (c.feed_rate_kg_per_s / q + c.direction * c.haulage_speed_m_per_s) / c.chain_speed_m_per_s
+        xi_fit = float(1.0 - (1.0 - closure.surcharge_speed_ratio) * closure.spill(q) / q)
+        xi_other = float(1.0 - (1.0 - other[0].surcharge_speed_ratio) * other[0].spill(q) / q)
+        check[str(r.folder)] = {"plateau_kg_per_m": q, "xi_plateau": xi_p, "xi_fit": xi_fit,
+                                "difference": xi_fit - xi_p, "xi_alternative_fit": xi_other}
     onset = closure.flight_held_load_kg_per_m + closure.spill_transition_kg_per_m
     return SpillFit(closure, rms, len(s), (float(s.load_kg_per_m.min()), float(s.load_kg_per_m.max())),
                     fwd / back if back > 0 else math.nan, tuple(str(r.folder) for r in train),
                     {str(r.folder): 2.0 * r.case.particle_radius_m / r.case.flight_height_m for r in train}, check,
-                    int(np.sum(s.load_kg_per_m > onset * (1 + 1e-9))))
+                    int(np.sum(s.load_kg_per_m > onset * (1 + 1e-9))),
+                    plateau_constrained=plateau_constraint, alternative=other)

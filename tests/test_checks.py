@@ -25,7 +25,7 @@ MARGIN = 0.03  # the scenarios sit 3 % on either side of each threshold
 
 
 def _scenario(**sections):
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     d["conveyor"].update(inter_pan_angle_deg=0.0, vertical_bend_angle_rad=0.0)
     d["resistance"].update(chain_link_friction=0.0, bearing_friction=0.0)
     d["drives"]["drive_split"] = "head"

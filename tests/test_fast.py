@@ -8,7 +8,7 @@ from scraperflow.scenario import case_study, scenario_from_dict
 
 
 def test_scalar_and_array_inputs_broadcast():
-    s = case_study()
+    s = case_study("constant_ratio")
     one = evaluate_batch(s, 0.1, 40 / 60, 35 / 60)
     many = evaluate_batch(s, np.full(5, 0.1), 40 / 60, np.linspace(0.5, 0.8, 5))
     assert one.energy_j.shape == (1,) and many.energy_j.shape == (5,)
@@ -17,7 +17,7 @@ def test_scalar_and_array_inputs_broadcast():
 
 
 def test_chunking_does_not_change_results():
-    s = case_study()
+    s = case_study("constant_ratio")
     rng = np.random.default_rng(2)
     v = rng.uniform([2, 30, 30], [7, 100, 50], size=(300, 3)) / 60
     a = evaluate_batch(s, *v.T, chunk=300)
@@ -26,7 +26,7 @@ def test_chunking_does_not_change_results():
 
 
 def test_outrunning_shearer_is_flagged():
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     d["shearer"]["direction"] = "with"
     b = evaluate_batch(scenario_from_dict(d), np.array([0.1, 0.1]), np.array([0.05, 0.6]), 0.6)
     assert np.isnan(b.energy_j[0]) and b.constraints.g_cap[0] == 10.0
@@ -41,7 +41,7 @@ def test_response_names():
 @pytest.mark.parametrize("bad", [0.0, -0.1, np.nan, np.inf])
 def test_invalid_speeds(bad):
     with pytest.raises(ValueError):
-        evaluate_batch(case_study(), bad, 0.5, 0.5)
+        evaluate_batch(case_study("constant_ratio"), bad, 0.5, 0.5)
 
 
 def _fine_grid_energy(s, v, n_nodes=20001):
@@ -69,7 +69,7 @@ def _fine_grid_energy(s, v, n_nodes=20001):
 def test_event_grid_is_exact_against_a_fine_uniform_grid(direction, loss):
     """Between events F_z is linear (Simpson-smooth with loss): the event quadrature matches 20001
     uniform samples, and its peaks are the true maxima."""
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     d["shearer"]["direction"] = direction
     d["coal"]["loss_coefficient_per_m"] = loss
     s = scenario_from_dict(d)
@@ -88,7 +88,7 @@ def test_pulsation_and_paper_scheme_are_refused_by_name():
     from scraperflow.errors import UnsupportedSettingError
 
     for section, key, value in (("shearer", "pulsation", True), ("numerics", "scheme", "paper_ftfs")):
-        d = case_study().model_dump()
+        d = case_study("constant_ratio").model_dump()
         d[section][key] = value
         with pytest.raises(UnsupportedSettingError, match=f"{section}.{key}"):
             evaluate_batch(scenario_from_dict(d), 0.1, 0.6, 0.6)

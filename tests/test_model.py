@@ -39,9 +39,18 @@ def test_summary_keys_carry_units(original):
 def test_original_point_violates_trough_capacity(original):
     codes = [w.code for w in original.warnings]
     assert codes == ["trough_capacity"]
-    assert original.constraints.g_cap == pytest.approx(482.57 / 394.149 - 1, rel=1e-4)
-    assert original.steady_load_kg_per_m == pytest.approx(482.57, abs=0.01)
+    # flight spill (the physical default, §3.5): q = (Q̄ − (1 − β) v_j M_e)/(β v_j + v_q) on the linear branch,
+    # Q̄ = 369.97 kg/s, v_j = 40/60 m/s, v_q = 0.1 m/s, β = 0.749, M_e = δ/2 = 339.6 × 133/118 / 2 kg/m
+    m_e = 0.5 * 339.6 * (950 * 1.0 * 0.14) / 118.0
+    q = (369.97 - (1 - 0.749) * (40 / 60) * m_e) / (0.749 * 40 / 60 + 0.1)
+    assert q == pytest.approx(563.87, abs=0.01)
+    assert original.steady_load_kg_per_m == pytest.approx(q, rel=2e-5)
+    assert original.constraints.g_cap == pytest.approx(q / 394.149 - 1, rel=1e-4)
     assert original.peak_load_kg_per_m > original.steady_load_kg_per_m  # parked front drum at the tail
+    # the constant ratio, ξ = 1: q = Q̄/(v_j + v_q) (§3.3c)
+    cr = run_pass(case_study("constant_ratio"))
+    assert cr.steady_load_kg_per_m == pytest.approx(482.57, abs=0.01)
+    assert cr.constraints.g_cap == pytest.approx(482.57 / 394.149 - 1, rel=1e-4)
 
 
 def test_energy_rises_with_chain_speed_and_falls_with_haulage_speed():

@@ -21,7 +21,7 @@ SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[Healt
 @st.composite
 def scenarios(draw):
     """Random valid scenarios: geometry, coal, friction, drives and modes across their ranges."""
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     f = draw(st.floats(0.25, 0.45))
     f1 = draw(st.floats(0.3, 0.8))
     steepest_downhill = -math.degrees(math.atan(min(f, f1)))  # beyond it the model refuses the face (docs/model.md)
@@ -81,7 +81,7 @@ def test_export_then_load_round_trips(s):
                        st.lists(st.integers(), max_size=2)))
 def test_loader_refuses_or_accepts_but_never_crashes(section, value):
     """Any value in any numeric key either validates or raises ScenarioError naming the field."""
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     key = next(k for k, v in d[section].items() if isinstance(v, float))
     d[section][key] = value
     try:

@@ -122,14 +122,19 @@ def test_flight_spill_defaults_and_closure():
     from scraperflow.adapter import cut_params
     from scraperflow.scenario import PHYSICAL_TRANSPORT_MODEL
 
-    assert case_study().coal.transport_model == PHYSICAL_TRANSPORT_MODEL
+    assert case_study().coal.transport_model == PHYSICAL_TRANSPORT_MODEL == "flight_spill"
+    assert case_study("constant_ratio").coal.transport_model == "constant_ratio"
+    assert case_study("constant_ratio").coal.surcharge_speed_ratio is None
     s = _spill()
-    assert s.coal.surcharge_speed_ratio == 0.8  # default filled in, so exports carry it
+    assert s.coal.surcharge_speed_ratio == 0.749  # the DEM calibration, filled in so exports carry it
     assert s.conveyor.flight_height_m == 0.14 and s.conveyor.pan_inner_width_m == 1.0
     cl = cut_params(s).flight_spill
-    assert cl.effective_held_load_kg_per_m == pytest.approx(950 * 1.0 * 0.14, rel=1e-12)  # M_e = ρ_b b_p h_f = 133
-    assert cl.spill_transition_kg_per_m == pytest.approx(0.5 * 950 * math.tan(math.radians(20)), rel=1e-12)
-    assert cl.steady_load(369.97, 40 / 60, 6 / 60, -1) == pytest.approx(556.16, abs=0.01)
+    # DEM fit M* = 0, δ = 339.6 kg/m on flights holding 118 kg/m, scaled to ρ_b b_p h_f = 950 × 1.0 × 0.14 = 133 kg/m
+    assert cl.flight_held_load_kg_per_m == 0.0
+    assert cl.spill_transition_kg_per_m == pytest.approx(339.6 * 133.0 / 118.0, rel=1e-12)
+    assert cl.steady_load(369.97, 40 / 60, 6 / 60, -1) == pytest.approx(563.87, abs=0.01)
+    taller = cut_params(scenario_from_dict({"conveyor": {"flight_height_m": 0.21}})).flight_spill
+    assert taller.spill_transition_kg_per_m == pytest.approx(1.5 * cl.spill_transition_kg_per_m, rel=1e-12)
     given = cut_params(_spill(surcharge_speed_ratio=0.82, flight_held_load_kg_per_m=110.0,
                               spill_transition_kg_per_m=20.0)).flight_spill
     assert (given.surcharge_speed_ratio, given.flight_held_load_kg_per_m, given.spill_transition_kg_per_m) == (
@@ -170,8 +175,8 @@ SPILL_BAD = [
      "coal.flight_held_load_kg_per_m", "[kg/m]"),
     ({"coal": {"transport_model": "spilling"}}, "coal.transport_model", "constant_ratio"),
     ({"conveyor": {"flight_height_m": 0.5}}, "conveyor.flight_height_m", "[m]"),
-    ({"coal": {"transport_model": "flight_spill", "spill_transition_kg_per_m": 280.0},
-      "conveyor": {"flight_height_m": 0.1}}, "coal.flight_held_load_kg_per_m", "< 0"),
+    ({"coal": {"transport_model": "flight_spill", "spill_transition_kg_per_m": 650.0}},
+     "coal.spill_transition_kg_per_m", "[kg/m]"),
 ]
 
 

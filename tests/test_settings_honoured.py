@@ -23,7 +23,7 @@ from scraperflow.scenario import case_study, scenario_from_dict
 
 
 def _scenario(**sections):
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     for sec, vals in sections.items():
         d[sec].update(vals)
     return scenario_from_dict(d)
@@ -104,7 +104,7 @@ def _profiles(s, r):
 
 def test_moderate_seam_needs_no_extra_pretension_with_head_drives():
     r = run_pass(_scenario(drives={"drive_split": "head"}))
-    assert r.required_pretension_n == pytest.approx(case_study().conveyor.pretension_kn * 1e3)
+    assert r.required_pretension_n == pytest.approx(case_study("constant_ratio").conveyor.pretension_kn * 1e3)
     assert "slack_return_strand" not in [w.code for w in r.warnings]
 
 
@@ -128,7 +128,7 @@ def test_no_strand_end_falls_below_the_pretension_across_steep_inclinations(spli
     from scraperflow.adapter import mech_params
     from scraperflow.mechanics import LoadIntegrals, loop_resistances
 
-    s_pre = case_study().conveyor.pretension_kn * 1e3
+    s_pre = case_study("constant_ratio").conveyor.pretension_kn * 1e3
     lowest = []
     for a in np.round(np.arange(180, 251) / 10.0, 1):
         p = mech_params(_scenario(face={"inclination_deg": float(a)}, drives={"drive_split": split}))

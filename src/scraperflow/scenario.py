@@ -53,11 +53,21 @@ REMOVED_KEYS: dict[tuple[str, str], str] = {
 }
 
 
-#: Transport model of the ``physical`` profile (the scenario default; docs/model.md §10). The one
-#: line to change when the flight-spill closure becomes the physical default.
-PHYSICAL_TRANSPORT_MODEL = TransportModel.CONSTANT_RATIO
-#: β of the flight-spill closure when ``coal.surcharge_speed_ratio`` is not given (DEM fit 0.80–0.82, §3.5).
-DEFAULT_SURCHARGE_SPEED_RATIO = 0.80
+#: Transport model of the ``physical`` profile (the scenario default; docs/model.md §10): the
+#: DEM-calibrated flight-spill closure (§3.5, docs/dem.md).
+PHYSICAL_TRANSPORT_MODEL = TransportModel.FLIGHT_SPILL
+#: Provenance of the flight-spill defaults: ``scraperflow dem campaign heldout-r0.05`` (LIGGGHTS,
+#: r = 0.05 m, d/h_f = 0.67), fitted on its four training runs only from tracked particles in flight
+#: compartments (MODEL.md §3.5; :func:`scraperflow.dem.spill.calibrate_spill`).
+SPILL_CALIBRATION = "DEM campaign heldout-r0.05 (r = 0.05 m, training runs T1-T4, compartment fit)"
+#: β of the flight-spill closure when ``coal.surcharge_speed_ratio`` is not given (``SPILL_CALIBRATION``).
+DEFAULT_SURCHARGE_SPEED_RATIO = 0.749
+#: The load the DEM deck's flights hold, ρ_b b_p h_f = 0.55 × 1430 kg/m³ × 1.0 m × 0.15 m [kg/m].
+DEM_FLIGHT_HELD_LOAD_KG_PER_M = 118.0
+#: M* and δ of the DEM fit (0, on its bound, and 339.6 kg/m) over ``DEM_FLIGHT_HELD_LOAD_KG_PER_M`` [-]: a
+#: face whose keys are not given gets M* and δ in proportion to its own ρ_b b_p h_f.
+DEFAULT_HELD_LOAD_RATIO = 0.0 / DEM_FLIGHT_HELD_LOAD_KG_PER_M
+DEFAULT_TRANSITION_RATIO = 339.6 / DEM_FLIGHT_HELD_LOAD_KG_PER_M
 #: The keys that only the flight-spill closure reads (refused with ``transport_model = "constant_ratio"``).
 FLIGHT_SPILL_KEYS = ("surcharge_speed_ratio", "flight_held_load_kg_per_m", "spill_transition_kg_per_m")
 
@@ -138,13 +148,13 @@ class Coal(_Section):
         description="constant_ratio (coal at ξ v_j) or flight_spill (surcharge slides back over the flights, §3.5)")
     surcharge_speed_ratio: float | None = Field(
         None, ge=0.5, le=1, description=f"β, surcharge speed / chain speed (flight_spill; default "
-                                         f"{DEFAULT_SURCHARGE_SPEED_RATIO:g}, DEM fit 0.80-0.82)")
+                                         f"{DEFAULT_SURCHARGE_SPEED_RATIO:g}, DEM calibration)")
     flight_held_load_kg_per_m: float | None = Field(
         None, ge=0, le=300, description="M*, load the flights carry without spill (flight_spill; default "
-                                        "rho_b b_p h_f - delta/2)")
+                                        f"{DEFAULT_HELD_LOAD_RATIO:g} rho_b b_p h_f, DEM calibration)")
     spill_transition_kg_per_m: float | None = Field(
-        None, ge=0, le=300, description="delta, width of the spill onset (flight_spill; default "
-                                        "rho_b b_p^2 tan(theta_s)/2, the surcharge heap)")
+        None, ge=0, le=600, description="delta, width of the spill onset (flight_spill; default "
+                                        f"{DEFAULT_TRANSITION_RATIO:.3f} rho_b b_p h_f, DEM calibration)")
 
     @model_validator(mode="before")
     @classmethod
@@ -474,47 +484,49 @@ class Scenario(_Section):
             raise ValueError("shearer.drum_spacing_m|must be smaller than face.length_m")
         if self.face.snake_length_m > self.face.length_m:
             raise ValueError("face.snake_length_m|must not exceed face.length_m")
-        if self.coal.transport_model is TransportModel.FLIGHT_SPILL and self.coal.flight_held_load_kg_per_m is None:
-            held, delta = flight_spill_loads_kg_per_m(self)
-            if held < 0:
-                raise ValueError(
-                    f"coal.flight_held_load_kg_per_m|derived as rho_b b_p h_f - delta/2 = {held:.1f} kg/m < 0 "
-                    f"(conveyor.flight_height_m = {self.conveyor.flight_height_m:g} m, delta = {delta:.1f} kg/m); "
-                    "give coal.flight_held_load_kg_per_m or a smaller coal.spill_transition_kg_per_m")
         return self
 
 
 def flight_spill_loads_kg_per_m(s: "Scenario") -> tuple[float, float]:
-    """(M*, δ) of the flight-spill closure [kg/m]: the given keys, or the flight geometry (§3.5).
+    """(M*, δ) of the flight-spill closure [kg/m]: the given keys, or the DEM calibration scaled to the face.
 
     Notes
     -----
-    A compartment between two flights holds the coal below the flight tops; above them the coal
-    forms a heap across the pan at the surcharge angle θ_s (the heap of the trough capacity,
-    §6.4). The heap starts to pass the flight tops when its crest reaches h_f and passes over the
-    whole width once its edges do, so the spilling mass is G(M) exactly as §3.5 with
+    The DEM calibration (:data:`SPILL_CALIBRATION`, docs/dem.md) gives M* = 0 (on its bound) and
+    δ = 339.6 kg/m on a deck whose flights hold ρ_b b_p h_f = 118.0 kg/m. Both are loads of one
+    flight compartment, so a face takes them in proportion to its own flight-held load:
 
-        δ = ρ_b b_p² tan θ_s / 2,        M* = ρ_b b_p h_f − δ/2,
+        M* = 0,        δ = 2.878 ρ_b b_p h_f,
 
-    i.e. M* + δ/2 = ρ_b b_p h_f (133 kg/m on the case study) and δ = 172.9 kg/m (θ_s = 20°,
-    b_p = 1 m). Either key, when given, replaces its derived value (DEM calibration).
+    i.e. δ = 382.8 kg/m on the case study (ρ_b 950 kg/m³, b_p 1.0 m, h_f 0.14 m: 133 kg/m).
+    Either key, when given, replaces its derived value (a calibration of the face itself).
     """
-    rho_b, b_p = s.coal.bulk_density_kg_per_m3, s.conveyor.pan_inner_width_m
+    held_load = s.coal.bulk_density_kg_per_m3 * s.conveyor.pan_inner_width_m * s.conveyor.flight_height_m
     delta = s.coal.spill_transition_kg_per_m
     if delta is None:
-        delta = 0.5 * rho_b * b_p * b_p * math.tan(math.radians(s.conveyor.surcharge_angle_deg))
+        delta = DEFAULT_TRANSITION_RATIO * held_load
     held = s.coal.flight_held_load_kg_per_m
     if held is None:
-        held = rho_b * b_p * s.conveyor.flight_height_m - 0.5 * delta
+        held = DEFAULT_HELD_LOAD_RATIO * held_load
     return float(held), float(delta)
 
 
 # --------------------------------------------------------------------------------------------
 # loading, profiles, export
 # --------------------------------------------------------------------------------------------
-def case_study() -> Scenario:
-    """The embedded case-study scenario (340 m face, docs/model.md §11 defaults)."""
-    return Scenario()
+def case_study(transport_model: TransportModel | str | None = None) -> Scenario:
+    """The embedded case-study scenario (340 m face, docs/model.md §11 defaults).
+
+    Parameters
+    ----------
+    transport_model : {"flight_spill", "constant_ratio"}, optional
+        The coal transport (default :data:`PHYSICAL_TRANSPORT_MODEL`, the DEM-calibrated flight
+        spill); "constant_ratio" gives the face with ξ = 1 (the V15 anchors, and the comparison of
+        docs/optimization.md).
+    """
+    if transport_model is None:
+        return Scenario()
+    return Scenario(coal={"transport_model": TransportModel(str(transport_model))})
 
 
 def _did_you_mean(loc: list[str]) -> str:

@@ -150,8 +150,13 @@ def test_simulate_speed_errors_name_the_option_and_the_field(tmp_path, option, f
 
 def test_paper_ftfs_still_writes_its_outputs(tmp_path):
     scen = tmp_path / "ftfs.toml"
+    # the paper's scheme exists for the constant-ratio flux only: refused by name with the default flight spill
     scen.write_text('[face]\nlength_m = 100.0\n[numerics]\nscheme = "paper_ftfs"\n')
     out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["simulate", str(scen), "--out", str(out)])
+    assert r.exit_code == 2 and r.output.startswith("error: numerics.scheme") and not out.exists(), r.output
+    scen.write_text('[face]\nlength_m = 100.0\n[coal]\ntransport_model = "constant_ratio"\n'
+                    '[numerics]\nscheme = "paper_ftfs"\n')
     r = CliRunner().invoke(main, ["simulate", str(scen), "--out", str(out)])
     assert r.exit_code == 0, r.output
     assert "paper_ftfs" in r.output and "unstable" in r.output and "Traceback" not in r.output
@@ -169,7 +174,8 @@ def test_ftfs_figure_titles_say_what_was_hidden(tmp_path):
     from scraperflow.report import simulate_figures as sf
     from scraperflow.scenario import scenario_from_dict
 
-    sc = scenario_from_dict({"face": {"length_m": 100.0}, "numerics": {"scheme": "paper_ftfs"}})
+    sc = scenario_from_dict({"face": {"length_m": 100.0}, "coal": {"transport_model": "constant_ratio"},
+                             "numerics": {"scheme": "paper_ftfs"}})
     with np.errstate(all="ignore"):
         result = run_pass(sc, OperatingPoint.from_scenario(sc))
     titles = []

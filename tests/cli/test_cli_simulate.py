@@ -22,8 +22,8 @@ def test_simulate_case_study_writes_all_outputs(tmp_path):
     doc = json.loads((out / "summary.json").read_text())
     assert doc["package_version"] == __version__ and doc["schema_version"] == SCHEMA_VERSION
     res = doc["result"]
-    assert res["energy_j"] == pytest.approx(2.512e9, rel=0.01)
-    assert res["specific_energy_kwh_per_t"] == pytest.approx(0.555, rel=0.01)
+    assert res["energy_j"] == pytest.approx(2.722e9, rel=0.01)  # V15′ (flight spill, the physical default)
+    assert res["specific_energy_kwh_per_t"] == pytest.approx(0.601, rel=0.01)
     assert doc["scenario"]["face"]["length_m"] == 340.0
     assert "trough_capacity" in res["warnings"]
     ts = pd.read_csv(out / "timeseries.csv", comment="#")
@@ -72,7 +72,7 @@ BAD_CLI = [
     ("[shearer]\ndirection = 'up'\n", "shearer.direction"),
     ("[shearer]\ndrum_spacing_m = -3\n", "shearer.drum_spacing_m [m]"),
     ("[face]\ninclination_deg = 60\n", "face.inclination_deg [deg]"),
-    ("[speeds]\nhaulage_speed_m_per_min = 30.0\n[shearer]\ndirection = 'with'\n[coal]\ncoal_velocity_ratio = 0.5\n"
+    ("[speeds]\nhaulage_speed_m_per_min = 30.0\n[shearer]\ndirection = 'with'\n[coal]\ntransport_model = 'constant_ratio'\ncoal_velocity_ratio = 0.5\n"
      "[optimization]\noriginal_chain_speed_m_per_min = 40\n", "haulage speed"),
     ("[shearer]\npulsation = true\n", "grid_dx_m"),
 ]

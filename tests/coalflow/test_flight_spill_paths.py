@@ -88,7 +88,7 @@ def test_constant_speed_events_refuse_flight_spill_and_the_fast_path_dispatches(
     assert info.value.field == "coal.transport_model" and "events_spill" in str(info.value)
     # fast.evaluate_batch runs the flight-spill closed form: more energy than ξ = 1 (the surcharge lags)
     spill = evaluate_batch(s, [0.1], [0.6], [0.6]).energy_j[0]
-    const = evaluate_batch(case_study(), [0.1], [0.6], [0.6]).energy_j[0]
+    const = evaluate_batch(_constant_scenario(), [0.1], [0.6], [0.6]).energy_j[0]
     assert spill > 1.02 * const
 
 
@@ -105,7 +105,7 @@ def test_cutting_with_the_chain_needs_beta_v_j_above_v_q():
 
 
 def test_run_out_uses_the_slowest_coal_speed():
-    s = dataclasses.replace(cut_params(_spill_scenario()), clearance=True)
+    s = dataclasses.replace(cut_params(_spill_scenario(surcharge_speed_ratio=0.8)), clearance=True)
     assert slowest_coal_speed_m_per_s(s, 0.5) == pytest.approx(0.4)
     assert slowest_coal_speed_m_per_s(cut_params(_constant_scenario()), 0.5) == 0.5
     t_end = pass_end_time_s(340.0, 0.1, slowest_coal_speed_m_per_s(s, 0.6), 0.25, True)

@@ -23,7 +23,7 @@ L = 340.0
 
 
 def _scenario(**sections):
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     for sec, kv in sections.items():
         d[sec].update(kv)
     return scenario_from_dict(d)
@@ -80,7 +80,7 @@ def _path_case():
 
 def test_against_finite_volumes_with_carry_over(reference):
     """V24 (fast part): constant-speed pieces with the load carried over, against the finite volumes."""
-    sc = case_study()
+    sc = case_study("constant_ratio")
     c, p = _cp(sc)
     stages, speeds, pieces = _path_case()
     fast = evaluate_stages(c, p, stages, speeds, warmup=False)
@@ -96,7 +96,7 @@ def test_against_finite_volumes_with_carry_over(reference):
 
 def test_snake_wedge_against_finite_volumes(reference):
     """The web wedge (ω ramping 0 → 1 over the snake) and its triangle, sloped levels carried over."""
-    sc = case_study()
+    sc = case_study("constant_ratio")
     c, p = _cp(sc)
     b = 50.0
     stages = [Stage("snake", StageKind.SNAKE, L, L - b, 0.03, 0.5, 0.7, ((L, 0.0), (L - b, 1.0))),
@@ -115,7 +115,7 @@ def test_snake_wedge_against_finite_volumes(reference):
 
 def test_mass_balance_over_a_cycle():
     """V23 (fast): cut + stored at the start = delivered + stored at the end, to round-off."""
-    c, p = _cp(case_study())
+    c, p = _cp(case_study("constant_ratio"))
     stages, speeds, _ = _path_case()
     init = Bands(np.array([[20.0, 100.0]]), np.array([[60.0, 180.0]]), np.array([[300.0, 0.0]]),
                  np.array([[100.0, 250.0]]))
@@ -129,7 +129,7 @@ def test_mass_balance_over_a_cycle():
 
 def test_periodic_start_is_the_cycle_end():
     """The measured cycle starts from the load the previous identical cycle left."""
-    c, p = _cp(case_study())
+    c, p = _cp(case_study("constant_ratio"))
     stages, speeds, _ = _path_case()
     per = evaluate_stages(c, p, stages, speeds, warmup=True)
     assert per.stored_start_kg[0] > 1e4
@@ -142,7 +142,7 @@ def test_periodic_start_is_the_cycle_end():
 def test_piecewise_constant_chain_speed_is_exact():
     """Splitting a stage into chain-speed pieces of equal speed changes nothing (exact carry-over),
     and a two-speed schedule lies between the two constant speeds."""
-    c, p = _cp(case_study())
+    c, p = _cp(case_study("constant_ratio"))
     st = [Stage("cut", StageKind.CUT, L, 0.0, 0.1, 0.5, 0.7, FULL)]
     T = L / 0.1
     one = evaluate_stages(c, p, st, [_speeds(0.1, 0.5, 0.7)], warmup=False)
@@ -155,7 +155,7 @@ def test_piecewise_constant_chain_speed_is_exact():
 
 def test_chain_speed_schedule_against_finite_volumes(reference):
     """V24: a piecewise-constant v_j(t) within a stage (a step up, then a short ramp of pieces)."""
-    c, p = _cp(case_study())
+    c, p = _cp(case_study("constant_ratio"))
     st = [Stage("cut", StageKind.CUT, L, 0.0, 0.1, 0.5, 0.7, FULL)]
     sched = [(0.0, 1000.0, 0.6)] + [(1000.0 + 20 * i, 1020.0 + 20 * i, 0.6 + 0.05 * (i + 1)) for i in range(8)] + \
             [(1160.0, 3400.0, 1.0)]
@@ -166,7 +166,7 @@ def test_chain_speed_schedule_against_finite_volumes(reference):
 
 
 def test_builtin_cycles_balance_and_production():
-    sc = case_study()
+    sc = case_study("constant_ratio")
     sp = TypeSpeeds.constant(0.1, 40 / 60, 35 / 60, cycle_settings(sc))
     bi, stages, roles = evaluate_cycle_batch(sc, "bidirectional", sp)
     uni, _, _ = evaluate_cycle_batch(sc, "unidirectional", sp)
@@ -196,7 +196,7 @@ def test_refuses_flight_spill():
     from scraperflow.coalflow.transport import FlightSpill
     from scraperflow.params import TransportModel
 
-    sc = case_study()
+    sc = case_study("constant_ratio")
     c, p = _cp(sc)
     c = replace(c, transport_model=TransportModel.FLIGHT_SPILL, flight_spill=FlightSpill.constant_ratio(1.0))
     stages, _ = template("bidirectional", L, cycle_settings(sc))
@@ -210,7 +210,7 @@ def test_breakpoint_schedule_batch_equals_one_candidate_schedule(cycle):
     from scraperflow.cycle.fast import evaluate_schedule
     from scraperflow.cycle.fast_builtin import chain_schedule, stages_with_speeds
 
-    sc = case_study()
+    sc = case_study("constant_ratio")
     c, p = _cp(sc)
     rng = np.random.default_rng(11)
     n = 5
@@ -251,7 +251,7 @@ def test_breakpoint_schedule_fast_against_dynamic_cycle():
     from scraperflow.cycle.fast import evaluate_schedule
     from scraperflow.cycle.fast_builtin import chain_schedule, stages_with_speeds
 
-    sc = case_study()
+    sc = case_study("constant_ratio")
     c, p = _cp(sc)
     settings = cycle_settings(sc)
     vq = np.array([5.0 / 60])

@@ -27,7 +27,7 @@ from scraperflow.cycle.setup import (
 from scraperflow.cycle.stages import StageKind, stage_start_times_s
 from scraperflow.scenario import case_study, scenario_from_dict
 
-S = case_study()
+S = case_study("constant_ratio")
 C = cut_params(S)
 Q_T = 0.9 * mech_params(S).trough_capacity_kg_per_m
 

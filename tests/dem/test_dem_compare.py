@@ -123,7 +123,7 @@ def test_calibration_recovers_xi(tmp_path):
     path = write_calibration(tmp_path / "cal.json", cal)
     back = read_calibration(path)
     assert back.xi == cal.xi and back.training == cal.training
-    sc = apply_calibration(case_study(), back)
+    sc = apply_calibration(case_study("constant_ratio"), back)
     assert sc.coal.coal_velocity_ratio == pytest.approx(XI_TRUE, abs=2e-3)
     (unc, calc), = validate_runs([synthetic_run(chain_speed_m_per_s=0.8, feed_rate_kg_per_s=150.0)], cal)
     assert calc.stats["temporal_variation"].mad < 0.1 * unc.stats["temporal_variation"].mad

@@ -35,7 +35,7 @@ from scraperflow.optimize.cycle_problem import (
 from scraperflow.optimize.cycle_run import RUN_JSON, CyclePoint, optimize_cycle
 from scraperflow.scenario import case_study, scenario_from_dict
 
-SC = case_study()
+SC = case_study("constant_ratio")
 C, P = cut_params(SC), mech_params(SC)
 LF = "load_following"
 #: candidates (cut v_q, snake v_q, n, [cleanup v_q,] ψ_t, v_min) in input units; the last has v_min = v_max
@@ -44,7 +44,7 @@ UNI = [[5.0, 2.0, 45.0, 12.0, 0.8, 35.0], [3.5, 1.2, 35.0, 6.0, 1.0, 60.0]]
 
 
 def _scenario(**optimization):
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     d["optimization"].update(optimization)
     return scenario_from_dict(d)
 

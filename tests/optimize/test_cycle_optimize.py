@@ -21,7 +21,7 @@ from scraperflow.scenario import case_study, scenario_from_dict
 
 
 def _with(**limits):
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     d["limits"].update(limits)
     return scenario_from_dict(d)
 
@@ -41,7 +41,7 @@ def test_variables_per_stage_type():
 
 
 def test_default_goal_is_the_cycle_production_at_the_scenario_speeds():
-    sc = case_study()
+    sc = case_study("constant_ratio")
     goal = production_goal_t_per_h(sc, "bidirectional", "physical")
     # two webs of 1257.9 t over the cycle time at 6 m/min (snake at 0.3 v_q, 60 s reversals)
     assert goal == pytest.approx(2 * 1257.89664 / (13826.666666666666 / 3600), rel=1e-9)
@@ -50,7 +50,7 @@ def test_default_goal_is_the_cycle_production_at_the_scenario_speeds():
 
 
 def test_production_constraint_is_active():
-    sc = case_study()
+    sc = case_study("constant_ratio")
     goal = production_goal_t_per_h(sc, "bidirectional")
     prob = CycleProblem(sc, "bidirectional", "per_stage", goal)
     slow = prob.evaluate_detailed([[3.0, 1.2, 45.0, 60.0, 50.0, 50.0]])
@@ -66,7 +66,7 @@ def test_production_constraint_is_active():
 
 
 def test_reported_bounds_are_the_variables_on_a_bound():
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     d["optimization"]["drum_speed_bounds_r_per_min"] = [49.0, 50.0]  # a narrow box: n sits on a bound
     sc = scenario_from_dict(d)
     res = optimize_cycle(sc, "bidirectional", population_size=16, generations=6, seed=3)
@@ -129,7 +129,7 @@ def test_breakpoint_variables_and_bounds():
     names = variable_names("bidirectional", "breakpoints")
     assert names[-2:] == ("cut_chain_end_speed_m_per_min", "cut_breakpoint_fraction") and len(names) == 8
     assert len(variable_names("unidirectional", "breakpoints")) == 9
-    prob = CycleProblem(case_study(), "bidirectional", "breakpoints", None)
+    prob = CycleProblem(case_study("constant_ratio"), "bidirectional", "breakpoints", None)
     j = prob.names.index("cut_breakpoint_fraction")
     assert (prob.xl[j], prob.xu[j]) == (0.0, 1.0)
     x = 0.5 * (prob.xl + prob.xu)
@@ -156,7 +156,7 @@ def test_breakpoint_optimum_meets_production_and_capacity_on_the_dynamic_cycle()
     )
     from scraperflow.optimize.cycle_problem import type_speeds
 
-    sc = case_study()
+    sc = case_study("constant_ratio")
     res = optimize_cycle(sc, "bidirectional", mode="breakpoints", population_size=16, generations=6, seed=2)
     goal = res.production_goal_t_per_h
     g = dict(zip(res.front.constraint_names, res.front.g.T))
@@ -190,7 +190,7 @@ def _box_of(sc, names):
 def test_breakpoint_fraction_on_a_bound_is_reported():
     from scraperflow.optimize.cycle_run import CyclePoint
 
-    sc = case_study()
+    sc = case_study("constant_ratio")
     prob = CycleProblem(sc, "bidirectional", "breakpoints", None)
     x = 0.5 * (prob.xl + prob.xu)
     x[prob.names.index("cut_breakpoint_fraction")] = 1.0

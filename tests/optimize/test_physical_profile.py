@@ -37,9 +37,9 @@ def test_physical_front_feasible_nondominated_and_points(physical):
     assert np.all(res.front.g <= 0)
     assert moocore.is_nondominated(res.front.f, keep_weakly=True).all()
     _check_points(res)
-    # the original point (6, 40, 35) overfills the trough (483 kg/m > 394 kg/m) and exceeds Sa_max
+    # the original point (6, 40, 35) overfills the trough (564 kg/m > 394 kg/m) and exceeds Sa_max
     assert set(res.points.original.violated) == {"h6_sa_max", "g_cap"}
-    assert res.points.original.energy_j == pytest.approx(2.512e9, rel=0.01)  # V15 anchor
+    assert res.points.original.energy_j == pytest.approx(2.722e9, rel=0.01)  # V15′ anchor (flight spill)
 
 
 def test_physical_front_respects_the_trough_capacity_and_is_plausible(physical):

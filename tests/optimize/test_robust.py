@@ -71,7 +71,7 @@ def test_refused_sample_point_is_named(tmp_path):
     spec = RobustSpec.model_validate({"uncertain": {"face.inclination_deg": {"low": -24.0, "high": -20.0}}})
     values = draw_sample(spec, np.random.default_rng(0))
     with pytest.raises(Exception, match="sample point 0 .*face.inclination_deg"):
-        sample_scenarios(case_study(), ["face.inclination_deg"], values)
+        sample_scenarios(case_study("constant_ratio"), ["face.inclination_deg"], values)
 
 
 class _Fixed:
@@ -90,7 +90,7 @@ class _Fixed:
 
 
 def _problem(stat, q, reliability):
-    sc = case_study().model_dump()
+    sc = case_study("constant_ratio").model_dump()
     sc["limits"].update(use_capacity_constraint=False, use_power_constraint=False, use_tension_constraint=False)
     from scraperflow.scenario import scenario_from_dict
 

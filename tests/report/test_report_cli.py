@@ -57,7 +57,7 @@ def test_summary_flags_only_values_over_their_limit():
     sec = summary_section(sc, pts, origin="")
     checks = {row[0].text: row[1:] for row in sec.tables[2].rows}
     trough = checks["trough load behind the shearer q_σ [kg/m]"]
-    assert trough[0].flag == "over" and trough[0].text == "482.6"  # 482.6 kg/m > 394.1 kg/m
+    assert trough[0].flag == "over" and trough[0].text == "563.9"  # 563.9 kg/m > 394.1 kg/m (flight spill)
     assert trough[1].flag == "ok"
     assert all(c.flag == "ok" for c in checks["power at the worst moment (peak) [kW]"])
     assert all(c.flag == "ok" for c in checks["chain safety factor SF [-]"])

@@ -76,12 +76,12 @@ def cluster():
 def test_cluster_rows_equal_local_cluster_and_serial(cluster, tmp_path):
     address, _ = cluster
     spec = sweep_spec_from_dict(PASS_SPEC)
-    serial, _ = evaluate_design(spec, case_study(), tmp_path / "serial")
+    serial, _ = evaluate_design(spec, case_study("constant_ratio"), tmp_path / "serial")
     with open_client(address) as client:
-        remote, stats = evaluate_design(spec, case_study(), tmp_path / "remote", client=client)
+        remote, stats = evaluate_design(spec, case_study("constant_ratio"), tmp_path / "remote", client=client)
     assert stats["n_tasks"] == 11
     with open_client(None, n_workers=2) as client:
-        local, _ = evaluate_design(spec, case_study(), tmp_path / "local", client=client)
+        local, _ = evaluate_design(spec, case_study("constant_ratio"), tmp_path / "local", client=client)
     assert len(serial) == 72 and (serial.status == "error").sum() == 18  # −20° is beyond arctan(0.35)
     pd.testing.assert_frame_equal(remote, serial)
     pd.testing.assert_frame_equal(local, serial)
@@ -98,7 +98,7 @@ def test_robust_sample_on_the_cluster_equals_serial(cluster):
     spec = RobustSpec.model_validate({"uncertain": {"face.inclination_deg": {"low": -5.0, "high": 10.0},
                                                     "coal.coal_velocity_ratio": {"low": 0.85, "high": 1.0}},
                                       "sample": {"size": 12}})
-    scenarios = sample_scenarios(case_study(), list(spec.uncertain), draw_sample(spec, np.random.default_rng(0)))
+    scenarios = sample_scenarios(case_study("constant_ratio"), list(spec.uncertain), draw_sample(spec, np.random.default_rng(0)))
     x = np.array([[3.0, 40.0, 40.0], [5.0, 60.0, 45.0], [6.0, 35.0, 35.0]])
     serial = SerialSampleEvaluator(scenarios, "energy_j")(x)
     with open_client(address) as client:
@@ -119,11 +119,11 @@ def test_killed_worker_loses_and_duplicates_no_point(cluster, tmp_path):
 
     t0 = time.perf_counter()
     with open_client(address) as client:
-        frame, stats = evaluate_design(spec, case_study(), tmp_path / "remote", client=client, on_progress=kill_one)
+        frame, stats = evaluate_design(spec, case_study("constant_ratio"), tmp_path / "remote", client=client, on_progress=kill_one)
         survivors = len(client.scheduler_info()["workers"])
     assert killed_at and killed_at[0] < 24, "the worker must die mid-sweep"
     assert workers[0].wait(timeout=10) == -signal.SIGKILL and survivors == 1
     assert len(frame) == 24 and frame.point_id.is_unique and (frame.status == "ok").all()
-    serial, _ = evaluate_design(spec, case_study(), tmp_path / "serial")
+    serial, _ = evaluate_design(spec, case_study("constant_ratio"), tmp_path / "serial")
     pd.testing.assert_frame_equal(frame, serial)
     assert time.perf_counter() - t0 < 60

@@ -20,15 +20,15 @@ from scraperflow.scenario import apply_profile, case_study
 def test_v15_table8_points_physical_profile():
     """V15: B (6.1, 31, 50) 2.168, C (7, 30, 41.6) 1.983, A (4.5, 32, 49.8) 2.605 [1e9 J]."""
     pts = np.array([[6.1, 31, 50], [7, 30, 41.6], [4.5, 32, 49.8], [6, 40, 35]])
-    e = evaluate_batch(case_study(), *(pts / 60.0).T).energy_j / 1e9
+    e = evaluate_batch(case_study("constant_ratio"), *(pts / 60.0).T).energy_j / 1e9
     np.testing.assert_allclose(e, [2.168, 1.983, 2.605, 2.512], rtol=0.01)
 
 
 def test_v15_original_point():
-    r = run_pass(case_study())
+    r = run_pass(case_study("constant_ratio"))
     assert r.energy_j / 1e9 == pytest.approx(2.512, rel=0.01)
     assert r.specific_energy_kwh_per_t == pytest.approx(0.555, rel=0.01)
-    pf = run_pass(apply_profile(case_study(), "paper_faithful"))
+    pf = run_pass(apply_profile(case_study("constant_ratio"), "paper_faithful"))
     assert pf.energy_j / 1e9 == pytest.approx(3.017, rel=0.01)
 
 
@@ -36,7 +36,7 @@ T8 = np.array([[6.1, 31, 50], [7, 30, 41.6], [4.5, 32, 49.8], [6, 40, 35]])
 
 
 def test_v16_plausibility_band_at_the_table8_points():
-    b = evaluate_batch(case_study(), *(T8 / 60.0).T)
+    b = evaluate_batch(case_study("constant_ratio"), *(T8 / 60.0).T)
     assert np.all((b.specific_energy_kwh_per_t > 0.3) & (b.specific_energy_kwh_per_t < 1.5))
 
 
@@ -44,9 +44,9 @@ def test_specific_energy_over_the_box():
     rng = np.random.default_rng(16)
     n = 2000
     v = np.c_[rng.uniform(2, 7, n), rng.uniform(30, 100, n), rng.uniform(30, 50, n)]
-    e = evaluate_batch(case_study(), *(v / 60.0).T).specific_energy_kwh_per_t
+    e = evaluate_batch(case_study("constant_ratio"), *(v / 60.0).T).specific_energy_kwh_per_t
     assert np.all((e > 0.3) & (e < 2.5))
     inside = (v[:, 1] / v[:, 0]) < 15.0  # chain no more than 15 × faster than the shearer
     assert np.all(e[inside] < 1.5)
-    corner = evaluate_batch(case_study(), 2 / 60, 100 / 60, 40 / 60).specific_energy_kwh_per_t[0]
+    corner = evaluate_batch(case_study("constant_ratio"), 2 / 60, 100 / 60, 40 / 60).specific_energy_kwh_per_t[0]
     assert corner == pytest.approx(2.23, abs=0.02)

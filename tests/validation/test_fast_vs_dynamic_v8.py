@@ -18,7 +18,7 @@ TOL = 1e-3  # V8
 
 
 def _scenario(direction="against", spacing=12.0, dx=0.25):
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     d["shearer"].update(direction=direction, drum_spacing_m=spacing)
     d["numerics"]["grid_dx_m"] = dx
     return scenario_from_dict(d)

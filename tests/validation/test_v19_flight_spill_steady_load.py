@@ -10,6 +10,8 @@ drums and the head; tolerance of V19: mean 1e-4 rel, 0.5 % pointwise.
 
 import dataclasses
 
+import math
+
 import numpy as np
 import pytest
 
@@ -89,9 +91,16 @@ def test_v19_steady_load_at_cfl_half(sigma):
 
 
 def test_v19_case_study_steady_load_through_run_pass():
-    """The case study: 556.16 kg/m with flight spill against 482.57 kg/m at ξ = 1 (MODEL §3.5 example)."""
+    """The case study: 563.87 kg/m with the calibrated flight spill against 482.57 kg/m at ξ = 1, and the
+    MODEL §3.5 example (β = 0.8, M_e = 133 kg/m: 556.16 kg/m)."""
     r = run_pass(SCENARIO)
-    assert r.steady_load_kg_per_m == pytest.approx(556.16, abs=0.01)
+    assert r.steady_load_kg_per_m == pytest.approx(563.87, abs=0.01)
     assert run_pass(_scenario("constant_ratio")).steady_load_kg_per_m == pytest.approx(482.57, abs=0.01)
     plateau = r.passes[0].flow.frames_kg_per_m
-    assert np.isclose(plateau, 556.16, rtol=1e-4).sum() > 10000  # frames carry the plateau
+    assert np.isclose(plateau, 563.87, rtol=1e-4).sum() > 10000  # frames carry the plateau
+    data = SCENARIO.model_dump()
+    delta = 0.5 * 950 * math.tan(math.radians(20.0))  # the surcharge heap, 172.9 kg/m
+    data["coal"].update(surcharge_speed_ratio=0.8, spill_transition_kg_per_m=delta,
+                        flight_held_load_kg_per_m=133.0 - delta / 2)
+    example = cut_params(scenario_from_dict(data)).flight_spill
+    assert example.steady_load(RATE, 40 / 60, 6 / 60, -1) == pytest.approx(556.16, abs=0.01)

@@ -14,7 +14,7 @@ from scraperflow.scenario import case_study, scenario_from_dict
 
 
 def _scenario(**over):
-    d = case_study().model_dump()
+    d = case_study("constant_ratio").model_dump()
     for sec, vals in over.items():
         d[sec].update(vals)
     return scenario_from_dict(d)

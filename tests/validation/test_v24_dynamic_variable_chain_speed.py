@@ -32,7 +32,7 @@ N_STEPS = [40, 61, 33, 50, 17]  # whole steps of each piece
 
 
 def _params():
-    return replace(cut_params(case_study()), length_m=L, dx_m=DX, zone_width_m=W, drum_spacing_m=0.0,
+    return replace(cut_params(case_study("constant_ratio")), length_m=L, dx_m=DX, zone_width_m=W, drum_spacing_m=0.0,
                    front_share=1.0, coal_velocity_ratio=XI, loss_per_m=0.0, cfl=1.0)
 
 

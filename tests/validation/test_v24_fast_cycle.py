@@ -22,7 +22,7 @@ from scraperflow.scenario import case_study
 @pytest.mark.parametrize("cycle,schedule", [("bidirectional", "constant"), ("unidirectional", "constant"),
                                             ("bidirectional", "load-following")])
 def test_fast_cycle_equals_dynamic_cycle(cycle, schedule):
-    sc = case_study()
+    sc = case_study("constant_ratio")
     dyn = simulate_cycle(sc, cycle, schedule)
     stages = cycle_stages(sc, cycle, schedule)
     sched = cycle_schedule(sc, stages, schedule)

@@ -2,7 +2,7 @@
 
 Runs ``optimize`` (NSGA-II-ARSBX, the scenario's N = 100, G = 200, seed 0, physical profile) on
 the embedded case study with ``coal.transport_model = "constant_ratio"`` (ξ = 1) and
-``"flight_spill"`` (β = 0.80, M* and δ from the flight height and the surcharge heap, MODEL.md
+``"flight_spill"`` (the physical default: the DEM-calibrated β = 0.749, M* = 0, δ scaled to the flights, MODEL.md
 §3.5), each once as the paper asks it and once with production held at the original point's
 (``limits.production_goal_t_per_h`` = the cutting rate at 6 m/min), and writes one figure with the
 fronts and a Markdown table of A, B, C.

@@ -1,7 +1,7 @@
 """Verification case V8 over the settings matrix: fast evaluator against the dynamic model.
 
 The closed-form event solution and the finite volumes feed the same pass assembly; V8
-(docs/model.md §12) requires them to agree to ≤ 0.1 % in energy, peak power and maximum
+(docs/model.md §12; the constant-ratio transport, flight spill is V22) requires them to agree to ≤ 0.1 % in energy, peak power and maximum
 chain tension over every combination of the settings that change the coal flow: profile,
 loss, clearance, travel direction and drum spacing. Used by the test
 ``tests/validation/test_fast_vs_dynamic_v8.py`` and the benchmark
@@ -59,8 +59,15 @@ class V8Cell:
 
 def cell_scenario(profile: str, loss_coefficient_per_m: float, clearance: bool, direction: str,
                   drum_spacing_m: float, base: Scenario | None = None) -> Scenario:
-    """The case study (or ``base``) with one cell's settings."""
-    d = apply_profile(base or case_study(), profile).model_dump()
+    """The constant-ratio case study (or ``base``) with one cell's settings.
+
+    Notes
+    -----
+    The matrix is that of the constant-ratio transport, whose closed form has loss and the
+    clearance run-out; the flight-spill closed form (the physical default) refuses both by name
+    and is verified against the finite volumes by V22 (tests/validation/test_v22_fast_vs_dynamic_spill.py).
+    """
+    d = apply_profile(base or case_study("constant_ratio"), profile).model_dump()
     d["coal"]["loss_coefficient_per_m"] = loss_coefficient_per_m
     d["numerics"]["clearance"] = clearance
     d["shearer"].update(direction=direction, drum_spacing_m=drum_spacing_m)

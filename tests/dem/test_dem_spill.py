@@ -11,7 +11,7 @@ import pytest
 from scraperflow.coalflow.transport import FlightSpill
 from scraperflow.dem.deck import DemCase
 from scraperflow.dem.readers import DemRun, DumpFrame, SensorSeries
-from scraperflow.dem.spill import (SpillFitError, SpillSamples, calibrate_spill, compartment_index, fit_spill,
+from scraperflow.dem.spill import (PlateauBalance, SpillFitError, SpillSamples, calibrate_spill, compartment_index, fit_spill,
                                    run_spill_samples, spill_samples)
 
 TRUE = FlightSpill(0.78, 110.0, 60.0)
@@ -82,6 +82,56 @@ def test_pooled_fit_over_chain_speeds_and_forward_motion_is_seen():
                       chain_speed_m_per_s=1.0, pitch_m=1.0, flight_origin_m=0.5,
                       usable=lambda t0, t1, lo, hi: np.ones(len(lo), bool))
     assert np.sum(s.forward_flux_kg_per_s) > 0
+
+
+def _tracked_samples():
+    fr = synthetic_frames()
+    return spill_samples([f[0] for f in fr], [f[1] for f in fr], [f[2] for f in fr], [f[3] for f in fr],
+                         chain_speed_m_per_s=1.0, pitch_m=1.0, flight_origin_m=0.5,
+                         usable=lambda t0, t1, lo, hi: np.ones(len(lo), bool))
+
+
+def test_plateau_balance_residual_is_the_steady_mass_balance():
+    q, vj, vq = np.array([200.0, 450.0]), np.array([1.0, 0.8]), np.array([0.1, -0.05])
+    feed = TRUE.flux(q, vj) - vq * q  # the feed whose plateau is q: f(q) − σ v_q q = Q̄
+    bal = PlateauBalance(q, feed, vq, vj)
+    np.testing.assert_allclose(bal.residual_kg_per_s(TRUE), 0.0, atol=1e-10)
+    slower = FlightSpill(0.7, TRUE.flight_held_load_kg_per_m, TRUE.spill_transition_kg_per_m)
+    assert np.all(bal.residual_kg_per_s(slower) < 0)  # a slower bed carries less than the feed
+
+
+def test_plateau_constrained_fit_matches_the_plateaus_first():
+    s = _tracked_samples()
+    alone, rms_alone = fit_spill(s)
+    # plateaus consistent with the true law: the joint fit stays at the compartment fit
+    q, vj, vq = np.array([150.0, 300.0, 500.0]), np.ones(3), np.array([0.1, -0.1, 0.05])
+    bal = PlateauBalance(q, TRUE.flux(q, vj) - vq * q, vq, vj)
+    joint, rms_joint = fit_spill(s, plateaus=bal)
+    assert joint.surcharge_speed_ratio == pytest.approx(alone.surcharge_speed_ratio, abs=0.01)
+    assert np.max(np.abs(bal.residual_kg_per_s(joint))) < 0.5
+    # plateaus of a faster bed (β 0.85): the joint fit follows them and leaves the compartment samples
+    fast = FlightSpill(0.85, TRUE.flight_held_load_kg_per_m, TRUE.spill_transition_kg_per_m)
+    bal = PlateauBalance(q, fast.flux(q, vj) - vq * q, vq, vj)
+    moved, rms_moved = fit_spill(s, plateaus=bal)
+    assert np.max(np.abs(bal.residual_kg_per_s(moved))) < 0.02 * np.max(np.abs(bal.residual_kg_per_s(alone)))
+    assert moved.surcharge_speed_ratio > alone.surcharge_speed_ratio + 0.03
+    assert rms_moved > 2 * rms_alone  # the RMS is that of the compartment samples
+
+
+def test_calibrate_spill_reports_both_fits_and_defaults_to_the_compartments():
+    run = synthetic_run()
+    plateau = {"synthetic-spill": 260.0}
+    fit = calibrate_spill([run], plateaus_kg_per_m=plateau)
+    assert not fit.plateau_constrained and fit.alternative is not None
+    joint = calibrate_spill([run], plateaus_kg_per_m=plateau, plateau_constraint=True)
+    assert joint.plateau_constrained and joint.closure == fit.alternative[0] and joint.alternative[0] == fit.closure
+    chk, jchk = fit.plateau_check["synthetic-spill"], joint.plateau_check["synthetic-spill"]
+    assert abs(jchk["difference"]) < 0.1 * abs(chk["difference"])  # the plateau is matched
+    assert chk["xi_alternative_fit"] == pytest.approx(jchk["xi_fit"])
+    d = joint.to_dict()
+    assert d["plateau_constrained"] and d["alternative_fit"]["plateau_constrained"] is False
+    with pytest.raises(SpillFitError, match="plateau"):
+        calibrate_spill([run], plateau_constraint=True)
 
 
 def test_frames_too_far_apart_are_not_paired_and_errors():

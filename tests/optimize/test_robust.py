@@ -20,11 +20,11 @@ from scraperflow.optimize.robust import (
 from scraperflow.scenario import case_study
 
 SPEC = """name = "t"
-[uncertain."coal.coal_velocity_ratio"]
+[uncertain."coal.surcharge_speed_ratio"]
 distribution = "triangular"
-low = 0.85
-mode = 0.95
-high = 1.0
+low = 0.70
+mode = 0.75
+high = 0.80
 [uncertain."face.inclination_deg"]
 distribution = "normal"
 mean = 6.0

@@ -145,7 +145,7 @@ def _tables_10_to_12(scenario) -> tuple[Part, Part, dict]:
          "E v_q/(v_j L), decreases with v_q and increases with n, which no term of the resistance model does (§13.13).",
          "The paper prints the n levels of Table 9 as 20/30/50; Table 10 uses 30/40/50, and only these reproduce "
          "Tables 11/12 (§13.8)."],
-        ["tests/validation/test_lump_v5.py", "tests/validation/test_energy_anchors_v15_v16.py"],
+        ["tests/validation/test_lump_v5.py", "tests/validation/test_v15_flight_spill_anchors.py"],
     )
     n11 = sum(r[-1].text == "yes" for r in t11.rows)
     n12 = sum(r[-1].text == "yes" for r in t12.rows)
@@ -239,7 +239,7 @@ def _table8(scenario) -> tuple[Part, dict, object]:
     part = Part(
         "repro-t8", "Table 8: the optimisation",
         "NSGA-II-ARSBX on the paper's own surfaces (V14), and the paper's four points evaluated with "
-        "scraperflow's lump law, the Table-11 surface and the physical model (V15).",
+        "scraperflow's lump law, the Table-11 surface and the physical model (V15′, flight spill).",
         [opt_table, at_points],
         [f"**The compromise B moves**: on the paper's own surfaces the Pareto front is v_j = 30 m/min, n = 50 r/min, "
          f"v_q from 2 to {fmt(facts['c_vq'], 4)} m/min, and the ideal-point compromise is v_q = {fmt(b.haulage_speed_m_per_min, 3)} m/min "
@@ -258,7 +258,7 @@ def _table8(scenario) -> tuple[Part, dict, object]:
          f"exceeds the trough's carrying capacity ({fmt(q_max, fixed=0)} kg/m); the paper's optimum B needs "
          f"{fmt(facts['q_b'], fixed=0)} kg/m. The paper has no capacity constraint; scraperflow's physical profile does, "
          "and its optimum therefore differs (docs/optimization.md, §13.5)."],
-        ["tests/validation/test_v14_paper_surrogate.py", "tests/validation/test_energy_anchors_v15_v16.py"],
+        ["tests/validation/test_v14_paper_surrogate.py", "tests/validation/test_v15_flight_spill_anchors.py"],
     )
     return part, facts, run
 
@@ -337,14 +337,16 @@ def _overview(f: dict) -> Table:
          f"A (2, 30, 50) {f['a_sa']:.1f} mm², {f['a_e'] / 1e9:.3f}e9 J; C ({f['c_vq']:.3f}, 30, 50) "
          f"{f['c_sa']:.0f} mm², {f['c_e'] / 1e9:.3f}e9 J; compromise B at v_q {f['b_vq']:.2f}",
          "`tests/validation/test_v14_paper_surrogate.py`, [optimization.md](optimization.md)"],
-        ["Table 8 energies", "the physical model at the Table-8 points (V15)",
+        ["Table 8 energies", "the physical model at the Table-8 points (V15′: the physical default, the "
+         "DEM-calibrated flight-spill transport; V15 keeps the constant-ratio anchors)",
          f"original {p['original'] / 1e9:.3f}e9 J ({f['kwh_t_original']:.3f} kWh/t), B {p['B'] / 1e9:.3f}e9, "
          f"C {p['C'] / 1e9:.3f}e9, A {p['A'] / 1e9:.3f}e9 J; paper-faithful original {f['pf_original'] / 1e9:.3f}e9 J",
-         "`tests/validation/test_energy_anchors_v15_v16.py`"],
+         "`tests/validation/test_v15_flight_spill_anchors.py`, `tests/validation/test_energy_anchors_v15_v16.py`"],
         ["Table 4 / Fig. 13", "the coal-flow model against a DEM simulation (LIGGGHTS instead of EDEM)",
          "held-out runs, calibrated ξ (0.906 at r = 0.05 m): total coal K-S p 0.39–1.0, Spearman 0.96–1.0; "
          "spatial profile and sensor series K-S p 0.001–0.08, Spearman 0.80–0.96 — below the paper's p ≥ 0.22, "
-         "see [dem.md](dem.md)", "`tests/dem/`, `benchmarks/bench_dem_validation.py`"],
+         "see [dem.md](dem.md); the validation protocol that replaces it (flight spill against constant ratio on "
+         "held-out runs at r = 0.05 m): [dem.md](dem.md)", "`tests/dem/`, `benchmarks/bench_dem_validation.py`"],
     ]
     return Table("repro-overview", "What scraperflow reproduces", ["paper", "what scraperflow reproduces", "result",
                                                                    "test"], rows)

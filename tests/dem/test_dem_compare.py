@@ -125,6 +125,9 @@ def test_calibration_recovers_xi(tmp_path):
     assert back.xi == cal.xi and back.training == cal.training
     sc = apply_calibration(case_study("constant_ratio"), back)
     assert sc.coal.coal_velocity_ratio == pytest.approx(XI_TRUE, abs=2e-3)
+    spill = apply_calibration(case_study(), back)  # the default flight spill: ξ belongs to the constant ratio
+    assert spill.coal.transport_model == "constant_ratio" and spill.coal.surcharge_speed_ratio is None
+    assert spill == sc
     (unc, calc), = validate_runs([synthetic_run(chain_speed_m_per_s=0.8, feed_rate_kg_per_s=150.0)], cal)
     assert calc.stats["temporal_variation"].mad < 0.1 * unc.stats["temporal_variation"].mad
 

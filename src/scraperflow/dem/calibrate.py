@@ -296,9 +296,15 @@ def read_calibration(path: str | Path) -> Calibration:
 
 
 def apply_calibration(scenario: Scenario, cal: Calibration) -> Scenario:
-    """The scenario with ``coal.coal_velocity_ratio`` = the calibrated ξ (validated)."""
+    """The scenario with the constant-ratio transport at the calibrated ξ (validated).
+
+    The fitted ξ belongs to ``coal.transport_model = "constant_ratio"``, so the result sets that
+    model (the flight-spill keys cleared) whatever the scenario's transport was; the flight-spill
+    law has its own calibration (:func:`scraperflow.dem.spill.calibrate_spill`).
+    """
     data = scenario.model_dump()
-    data["coal"]["coal_velocity_ratio"] = round(cal.xi, 4)
+    data["coal"].update(transport_model="constant_ratio", coal_velocity_ratio=round(cal.xi, 4),
+                        surcharge_speed_ratio=None, flight_held_load_kg_per_m=None, spill_transition_kg_per_m=None)
     return scenario_from_dict(data)
 
 

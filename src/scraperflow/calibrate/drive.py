@@ -3,9 +3,10 @@
 A logged shearer path is piecewise linear between samples: it may stop and reverse. It is
 cut into :class:`~scraperflow.coalflow.path.PathPiece` s of constant shearer velocity and chain
 speed (full web, ω = 1), and the shared path driver (:func:`scraperflow.coalflow.path.drive_pieces`,
-also used by the cut cycles) runs the finite volumes piece by piece, the load at the end of one
-piece being the initial load of the next. The load integrals the resistance needs are kept at
-every step end and interpolated to the log times.
+also used by the cut cycles) runs the finite volumes piece by piece with the scenario's transport
+model (constant ratio or flight spill), the load at the end of one piece being the initial load
+of the next. The load integrals the resistance needs, and the delivered flow at the head, are kept
+at every step end and interpolated to the log times.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 
 from scraperflow.coalflow.grid import Grid
 from scraperflow.coalflow.path import PathPiece, drive_pieces
+from scraperflow.coalflow.transport import FlightSpill
 from scraperflow.errors import UnsupportedSettingError
 from scraperflow.mechanics import resistance as rz
 from scraperflow.mechanics.tension import LoadIntegrals, lateral_height_m
@@ -36,7 +38,8 @@ class DrivenLoads:
         v_j [m/s].
     loads : LoadIntegrals
     delivered_kg_per_s : ndarray
-        Q_out = ξ v_j M(L) [kg/s].
+        Q_out = f(M(L)) [kg/s]: ξ v_j M(L) with the constant ratio, the closure's flux
+        v_j [M(L) − (1 − β) G(M(L))] with flight spill.
     inflow_kg, delivered_kg : float
         Coal loaded and delivered over the whole path [kg].
     """
@@ -134,8 +137,10 @@ def _fits(t, x, vj, i, j, tol, ctol) -> bool:
 class _Collector:
     """Observer of the solver: the load integrals at every step end of one piece."""
 
-    def __init__(self, p: MechParams, grid: Grid, piece: PathPiece, length_m: float, snake_m: float):
+    def __init__(self, p: MechParams, grid: Grid, piece: PathPiece, length_m: float, snake_m: float,
+                 closure: FlightSpill | None = None):
         self.p, self.grid, self.piece, self.L, self.snake = p, grid, piece, length_m, snake_m
+        self.closure = closure  # flight spill: the head flux f(M_head) is collected too
         self.rows: list[np.ndarray] = []
 
     def shearer_x(self, t_local):
@@ -148,14 +153,16 @@ class _Collector:
         xs = self.shearer_x(t)
         lo, hi = rz.bend_section_m(xs, direction=self.piece.direction, snake_length_m=self.snake, length_m=self.L)
         below = self.grid.centres_m[None, :] < lo[:, None]
-        self.rows.append(np.column_stack([
-            t + self.piece.t0_s, xs, lo, hi, states.sum(axis=1) * dx, h2.sum(axis=1) * dx,
-            np.where(below, states, 0.0).sum(axis=1) * dx, np.where(below, h2, 0.0).sum(axis=1) * dx,
-            states[:, -1], h[:, -1]]))
+        cols = [t + self.piece.t0_s, xs, lo, hi, states.sum(axis=1) * dx, h2.sum(axis=1) * dx,
+                np.where(below, states, 0.0).sum(axis=1) * dx, np.where(below, h2, 0.0).sum(axis=1) * dx,
+                states[:, -1], h[:, -1]]
+        if self.closure is not None:
+            cols.append(self.closure.flux(states[:, -1], self.piece.chain_speed_m_per_s))
+        self.rows.append(np.column_stack(cols))
 
 
 def drive_path(pieces: list[PathPiece], c: CutParams, p: MechParams, at_t_s,
-               coal_velocity_ratio: float | None = None) -> DrivenLoads:
+               coal_velocity_ratio: float | None = None, surcharge_speed_ratio: float | None = None) -> DrivenLoads:
     """Run the finite volumes along a piecewise-linear shearer path; load integrals at ``at_t_s``.
 
     Parameters
@@ -163,34 +170,61 @@ def drive_path(pieces: list[PathPiece], c: CutParams, p: MechParams, at_t_s,
     pieces : list of PathPiece
         Consecutive pieces (each t0 = previous t1).
     c, p : CutParams, MechParams
+        ``c.transport_model`` decides the flux (:func:`scraperflow.coalflow.path.flow_arguments`).
     at_t_s : array_like
         Times within [pieces[0].t0, pieces[-1].t1] at which to return the integrals [s].
     coal_velocity_ratio : float, optional
-        ξ [-]; default ``c.coal_velocity_ratio``.
+        ξ [-] of the constant-ratio model; default ``c.coal_velocity_ratio``. Refused with flight spill.
+    surcharge_speed_ratio : float, optional
+        β [-] of the flight-spill closure (M* and δ kept); default the closure's. Refused with the
+        constant ratio.
 
     Returns
     -------
     DrivenLoads
 
+    Raises
+    ------
+    UnsupportedSettingError
+        The vane pulsation, or a transport parameter the scenario's transport model does not have.
+
     Notes
     -----
     Drums at x_s ± σ L_sh/2 (front ahead in the direction of travel), loading Q_d = w_d ρ H_w
     B_h c |u| (the cutting rate of §2.1 at the piece's speed, 0 when stopped); M(x, t0) = 0 at the
-    start of the path. The coal moves at ξ v_j (the constant-ratio model whose ξ the calibration
-    fits). The vane pulsation cannot be resolved by a logged path and is refused.
+    start of the path. The coal moves with the scenario's transport model: the constant ratio
+    (flux ξ v_j M, §3.1) or flight spill (flux f(M) = v_j [M − (1 − β) G(M)], §3.5); the delivered
+    flow is the flux at the head cell, ξ v_j M(L) or f(M(L)) (for flight spill f is taken at
+    every step end and interpolated, not f of the interpolated load). The vane pulsation cannot
+    be resolved by a logged path and is refused.
     """
     if c.pulsation:
         raise UnsupportedSettingError("shearer.pulsation", "calibration to logs runs without the vane pulsation "
                                       "(a logged path does not resolve it); set shearer.pulsation = false")
-    xi = c.coal_velocity_ratio if coal_velocity_ratio is None else float(coal_velocity_ratio)
-    # the calibration fits ξ of the constant-ratio model (as it always has): run that model
-    c = replace(c, coal_velocity_ratio=xi, transport_model=TransportModel.CONSTANT_RATIO, flight_spill=None)
+    spill = c.transport_model is TransportModel.FLIGHT_SPILL
+    if spill and coal_velocity_ratio is not None:
+        raise UnsupportedSettingError("coal.coal_velocity_ratio", "ξ is the constant-ratio parameter; with "
+                                      "coal.transport_model = \"flight_spill\" the speed ratio is "
+                                      "coal.surcharge_speed_ratio (β)")
+    if not spill and surcharge_speed_ratio is not None:
+        raise UnsupportedSettingError("coal.surcharge_speed_ratio", "β belongs to the flight-spill closure; with "
+                                      "coal.transport_model = \"constant_ratio\" the speed ratio is "
+                                      "coal.coal_velocity_ratio (ξ)")
+    closure = None
+    if spill:
+        closure = c.flight_spill
+        if surcharge_speed_ratio is not None:
+            closure = replace(closure, surcharge_speed_ratio=float(surcharge_speed_ratio))
+        c = replace(c, flight_spill=closure)
+    else:
+        xi = c.coal_velocity_ratio if coal_velocity_ratio is None else float(coal_velocity_ratio)
+        c = replace(c, coal_velocity_ratio=xi)
     L = c.length_m
     grid = Grid.uniform(L, c.dx_m)
     collectors: dict[int, _Collector] = {}
 
     def observer_for(k, pc):
-        collectors[k] = _Collector(p, grid, pc, L, p.snake_length_m)
+        collectors[k] = _Collector(p, grid, pc, L, p.snake_length_m, closure)
         return collectors[k]
 
     _, flows = drive_pieces(pieces, c, grid, observer_for=observer_for)
@@ -208,8 +242,9 @@ def drive_path(pieces: list[PathPiece], c: CutParams, p: MechParams, at_t_s,
     def interp(j):
         return np.interp(at, t_nodes, data[:, j])
 
-    vj = interp(10)
+    vj = interp(-1)
     loads = LoadIntegrals(*(interp(j) for j in range(4, 10)))
+    q_out = interp(10) if spill else xi * vj * loads.head_load_kg_per_m
     return DrivenLoads(t_s=at, shearer_position_m=interp(1), bend_lo_m=interp(2), bend_hi_m=interp(3),
-                       chain_speed_m_per_s=vj, loads=loads, delivered_kg_per_s=xi * vj * loads.head_load_kg_per_m,
+                       chain_speed_m_per_s=vj, loads=loads, delivered_kg_per_s=q_out,
                        inflow_kg=inflow, delivered_kg=delivered)

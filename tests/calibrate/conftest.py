@@ -6,14 +6,18 @@ import numpy as np
 import pytest
 
 from scraperflow.calibrate.synth import SynthSettings, synthesize
-from scraperflow.scenario import load_scenario, scenario_from_dict
+from scraperflow.scenario import FLIGHT_SPILL_KEYS, load_scenario, scenario_from_dict
 
 
 def short_face(length_m: float = 160.0, **coal):
+    """The case study shortened to ``length_m``; ``coal`` keys override (``transport_model="constant_ratio"``
+    clears the flight-spill keys, which that model refuses)."""
     data = load_scenario(None).model_dump()
     data["face"]["length_m"] = length_m
     data["face"]["snake_length_m"] = 30.0
     data["numerics"]["grid_dx_m"] = 0.45
+    if coal.get("transport_model") == "constant_ratio":
+        data["coal"].update({k: None for k in FLIGHT_SPILL_KEYS})
     data["coal"].update(coal)
     return scenario_from_dict(data)
 

@@ -12,16 +12,59 @@ from scraperflow.errors import UnsupportedSettingError
 from scraperflow.model import run_pass
 from scraperflow.scenario import scenario_from_dict
 
+from .conftest import short_face
 
-def test_one_piece_reproduces_the_dynamic_pass_energy(scenario):
+
+def _one_pass(scenario, **transport):
     c, p = cut_params(scenario), mech_params(scenario)
     v_q = scenario.speeds.haulage_speed_m_per_min / 60
     v_j = scenario.speeds.chain_speed_m_per_min / 60
     T = c.length_m / v_q
     t = np.linspace(0, T, 3001)
-    d = drive_path([PathPiece(0.0, T, c.length_m, -v_q, v_j, -1)], c, p, t)
-    energy = np.trapezoid(F.predicted_power_w(p, F.theta_of(p), d), t)
+    d = drive_path([PathPiece(0.0, T, c.length_m, -v_q, v_j, -1)], c, p, t, **transport)
+    return t, d, np.trapezoid(F.predicted_power_w(p, F.theta_of(p), d), t)
+
+
+def test_one_piece_reproduces_the_dynamic_pass_energy(scenario):
+    """Default scenario: flight spill (β 0.749, M* 0, δ 382.8 kg/m); the path driver runs it, not ξ v_j."""
+    assert scenario.coal.transport_model.value == "flight_spill"
+    _, _, energy = _one_pass(scenario)
     assert energy == pytest.approx(run_pass(scenario).energy_j, rel=1e-5)
+
+
+def test_one_piece_reproduces_the_dynamic_pass_energy_with_the_constant_ratio():
+    s = short_face(transport_model="constant_ratio", coal_velocity_ratio=0.9)
+    _, _, energy = _one_pass(s)
+    assert energy == pytest.approx(run_pass(s).energy_j, rel=1e-5)
+
+
+def test_delivered_flow_is_the_closure_flux_at_the_head(scenario):
+    """Flight spill: Q_out = f(M_head) = v_j [M − (1 − β) G(M)]; ∫Q_out dt = the delivered mass."""
+    c, p = cut_params(scenario), mech_params(scenario)
+    v_j = scenario.speeds.chain_speed_m_per_min / 60
+    t, d, _ = _one_pass(scenario)
+    m = d.loads.head_load_kg_per_m
+    late = t > 0.5 * t[-1]  # the head is loaded (σ = −1 starts at the head)
+    assert np.max(m[late]) > c.flight_spill.spill_transition_kg_per_m  # both branches of G are met
+    assert np.allclose(d.delivered_kg_per_s[late], c.flight_spill.flux(m[late], v_j), rtol=1e-6)
+    assert not np.allclose(d.delivered_kg_per_s[late], c.flight_spill.surcharge_speed_ratio * v_j * m[late],
+                           rtol=1e-3)
+    # mass balance over the second half (no drum parked at the head, whose coal would leave in its own step):
+    # loaded − delivered = the change of the load on the conveyor
+    rate = d.inflow_kg / t[-1]  # constant: the parked drum at the tail still loads
+    out = np.trapezoid(d.delivered_kg_per_s[late], t[late])
+    gained = d.loads.total_mass_kg[late][-1] - d.loads.total_mass_kg[late][0]
+    assert rate * (t[late][-1] - t[late][0]) - out == pytest.approx(gained, rel=1e-3)
+    # β is the closure's unless given; a different β changes the flow
+    _, d8, _ = _one_pass(scenario, surcharge_speed_ratio=0.9)
+    assert np.max(np.abs(d8.loads.total_mass_kg - d.loads.total_mass_kg)) > 1e-2 * d.loads.total_mass_kg.max()
+
+
+def test_transport_parameters_of_the_other_model_are_refused_by_name(scenario):
+    with pytest.raises(UnsupportedSettingError, match="coal.coal_velocity_ratio"):
+        _one_pass(scenario, coal_velocity_ratio=0.9)
+    with pytest.raises(UnsupportedSettingError, match="coal.surcharge_speed_ratio"):
+        _one_pass(short_face(transport_model="constant_ratio"), surcharge_speed_ratio=0.9)
 
 
 def test_pieces_carry_the_load_over_and_conserve_mass(scenario):

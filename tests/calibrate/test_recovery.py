@@ -139,29 +139,85 @@ def test_pure_noise_power_is_not_a_confident_fit(tmp_path, scenario):
 
 
 def test_xi_fitted_on_the_delivered_flow(tmp_path):
-    s = short_face(coal_velocity_ratio=1.0)
+    """Constant-ratio scenario: ξ of the flux ξ v_j M is fitted on the delivered flow."""
+    s = short_face(transport_model="constant_ratio", coal_velocity_ratio=1.0)
     rng = np.random.default_rng(21)
     from scraperflow.calibrate.synth import SynthSettings, synthesize
 
     frame, truth = synthesize(s, SynthSettings(passes=2, delivered=True), rng, theta_true=[0.3, 0.5, 0.2],
                               xi_true=0.85)
+    assert truth["xi"] == 0.85 and "beta" not in truth
     frame.to_csv(tmp_path / "x.csv", index=False)
     r = calibrate(read_log(tmp_path / "x.csv"), s, rng=np.random.default_rng(0), n_boot=100)
     xi = r.parameter("xi")
-    assert xi.identifiable and xi.ci_low <= 0.85 <= xi.ci_high
+    assert xi.identifiable and xi.ci_low <= 0.85 <= xi.ci_high and xi.key == "coal.coal_velocity_ratio"
     assert xi.value == pytest.approx(0.85, rel=0.01)
     assert r.scenario.coal.coal_velocity_ratio == pytest.approx(xi.value)
     assert r.parameter("f").value == pytest.approx(0.3, rel=0.02)
+    assert r.transport["model"] == "constant_ratio" and r.transport["held"] == {}
+    with pytest.raises(KeyError):
+        r.parameter("beta")
+
+
+@pytest.mark.parametrize("beta_true", [0.8123, 0.6871])
+def test_beta_fitted_on_the_delivered_flow_with_flight_spill(tmp_path, scenario, beta_true):
+    """Flight-spill scenario (the default): β is fitted on the delivered flow f(M_head), M* and δ held.
+
+    β off the scan grid (steps of 0.025), either side of the scenario's 0.749. Measured: 0.8123 →
+    see docs/calibration.md; the interval is ±0.1 % (3 % white noise on the belt scale).
+    """
+    from scraperflow.calibrate.synth import SynthSettings, synthesize
+
+    assert scenario.coal.transport_model.value == "flight_spill"
+    frame, truth = synthesize(scenario, SynthSettings(passes=2, delivered=True), np.random.default_rng(21),
+                              theta_true=[0.3, 0.5, 0.2], beta_true=beta_true)
+    assert truth["beta"] == beta_true and "xi" not in truth
+    frame.to_csv(tmp_path / "b.csv", index=False)
+    r = calibrate(read_log(tmp_path / "b.csv"), scenario, rng=np.random.default_rng(0), n_boot=100)
+    beta = r.parameter("beta")
+    assert beta.key == "coal.surcharge_speed_ratio" and beta.prior == pytest.approx(0.749)
+    assert beta.identifiable and beta.ci_low <= beta_true <= beta.ci_high
+    assert beta.value == pytest.approx(beta_true, rel=0.01)
+    with pytest.raises(KeyError):
+        r.parameter("xi")
+    # the power fit ran on the load history at the fitted β: θ recovered
+    assert r.parameter("f").value == pytest.approx(0.3, rel=0.02)
+    assert r.parameter("f1").value == pytest.approx(0.5, rel=0.03)
+    # the calibrated scenario: β written, ξ untouched (flight spill refuses ξ ≠ 1), M* and δ as they were
+    coal = r.scenario.coal
+    assert coal.transport_model.value == "flight_spill" and coal.surcharge_speed_ratio == pytest.approx(beta.value)
+    assert coal.coal_velocity_ratio == 1.0
+    assert coal.flight_held_load_kg_per_m == scenario.coal.flight_held_load_kg_per_m
+    assert coal.spill_transition_kg_per_m == scenario.coal.spill_transition_kg_per_m
+    held = r.transport["held"]
+    assert r.transport["fitted"] and held["coal.flight_held_load_kg_per_m"] == 0.0
+    assert held["coal.spill_transition_kg_per_m"] == pytest.approx(382.8, abs=0.05)
+    assert "held at the scenario's values" in r.transport["description"]
+
+
+def test_the_log_generator_refuses_the_other_models_ratio(scenario):
+    from scraperflow.calibrate.synth import SynthSettings, synthesize
+    from scraperflow.errors import UnsupportedSettingError
+
+    with pytest.raises(UnsupportedSettingError, match="xi_true"):
+        synthesize(scenario, SynthSettings(passes=1), np.random.default_rng(0), xi_true=0.9)
+    with pytest.raises(UnsupportedSettingError, match="beta_true"):
+        synthesize(short_face(transport_model="constant_ratio"), SynthSettings(passes=1), np.random.default_rng(0),
+                   beta_true=0.9)
 
 
 def test_shipped_example_log_recovers_its_known_parameters():
-    """examples/logs/shuttle_2passes.csv: written by --synthesize (seed 11) with f 0.32, f1 0.52, λ 0.45."""
+    """examples/logs/shuttle_2passes.csv: written by --synthesize (seed 11) with f 0.32, f1 0.52, λ 0.45.
+
+    It was written when the log generator ran the constant ratio ξ = 1 whatever the scenario said,
+    so it is a log of the constant-ratio case study and is calibrated with that scenario.
+    """
     from pathlib import Path
 
-    from scraperflow.scenario import load_scenario
+    from scraperflow.scenario import case_study
 
     path = Path(__file__).resolve().parents[2] / "examples" / "logs" / "shuttle_2passes.csv"
-    r = calibrate(read_log(path), load_scenario(None), rng=np.random.default_rng(0), n_boot=200)
+    r = calibrate(read_log(path), case_study("constant_ratio"), rng=np.random.default_rng(0), n_boot=200)
     truth = {"f": 0.32, "f1": 0.52, "kappa": 0.52 * 0.45, "lambda": 0.45}
     for k, v in truth.items():
         e = r.parameter(k)

@@ -1,8 +1,9 @@
 """Calibration of a scenario to a measured drive log: the one-call entry point.
 
-read log → shearer path pieces → (fit ξ on the delivered flow) → load integrals at the log
-times → bounded linear fit of θ = (f, f1, κ) on the power → moving-block bootstrap →
-identifiability → a :class:`CalibrationResult` and the calibrated scenario.
+read log → shearer path pieces → (fit the transport's speed ratio on the delivered flow: ξ of
+the constant ratio, β of flight spill with M* and δ held) → load integrals at the log times with
+the scenario's transport model → bounded linear fit of θ = (f, f1, κ) on the power →
+moving-block bootstrap → identifiability → a :class:`CalibrationResult` and the calibrated scenario.
 """
 
 from __future__ import annotations
@@ -21,10 +22,72 @@ from scraperflow.calibrate import shares as S
 from scraperflow.calibrate.drive import DrivenLoads, PathPiece, drive_path, pieces_from_samples
 from scraperflow.calibrate.log import MeasuredLog
 from scraperflow.errors import InputError
+from scraperflow.params import CutParams, TransportModel
 from scraperflow.scenario import Scenario, scenario_from_dict
 
-#: cell width of the finite volumes while ξ is fitted on the delivered flow [m]
+#: cell width of the finite volumes while the speed ratio (ξ or β) is scanned on the delivered flow [m]
 XI_FIT_DX_M = 1.0
+#: range of the fitted speed ratio ξ or β [-] (the scenario's admitted range of both keys)
+RATIO_RANGE = (0.5, 1.0)
+
+
+@dataclass(frozen=True)
+class TransportParameter:
+    """The transport parameter the calibration fits on the delivered flow, per transport model.
+
+    Attributes
+    ----------
+    model : TransportModel
+    name : str
+        Symbol in the results: ``xi`` (constant ratio) or ``beta`` (flight spill).
+    key : str
+        Scenario key: ``coal.coal_velocity_ratio`` or ``coal.surcharge_speed_ratio``.
+    keyword : str
+        Keyword of :func:`~scraperflow.calibrate.drive.drive_path` that sets it.
+    prior : float
+        The scenario's value [-].
+    held : tuple of (str, float)
+        Transport parameters held at the scenario's values while it is fitted: M* and δ
+        [kg/m] with flight spill, none with the constant ratio.
+    """
+
+    model: TransportModel
+    name: str
+    key: str
+    keyword: str
+    prior: float
+    held: tuple = ()
+
+    @property
+    def symbol(self) -> str:
+        """ξ or β."""
+        return {"xi": "ξ", "beta": "β"}[self.name]
+
+    def describe(self, fitted: bool) -> str:
+        """One line for the output: the transport model and what is fitted or held."""
+        sym = self.symbol
+        what = (f"{sym} ({self.key}) fitted on the delivered flow" if fitted
+                else f"{sym} ({self.key}) = {self.prior:.4g} from the scenario (not fitted)")
+        held = ", ".join(f"{k} = {v:.4g} kg/m" for k, v in self.held)
+        return f"transport {self.model.value}: {what}" + (
+            f"; held at the scenario's values: {held}" if held else "")
+
+
+def transport_parameter(c: CutParams) -> TransportParameter:
+    """The speed ratio of ``c``'s transport model that the delivered flow determines (MODEL §15).
+
+    Constant ratio: ξ. Flight spill: β, with M* (``coal.flight_held_load_kg_per_m``) and δ
+    (``coal.spill_transition_kg_per_m``) held at the scenario's values (given or derived from the
+    flight geometry, ``scenario.flight_spill_loads_kg_per_m``).
+    """
+    if c.transport_model is TransportModel.FLIGHT_SPILL:
+        fs = c.flight_spill
+        return TransportParameter(c.transport_model, "beta", "coal.surcharge_speed_ratio", "surcharge_speed_ratio",
+                                  fs.surcharge_speed_ratio,
+                                  (("coal.flight_held_load_kg_per_m", fs.flight_held_load_kg_per_m),
+                                   ("coal.spill_transition_kg_per_m", fs.spill_transition_kg_per_m)))
+    return TransportParameter(c.transport_model, "xi", "coal.coal_velocity_ratio", "coal_velocity_ratio",
+                              c.coal_velocity_ratio)
 #: smallest path-piece tolerance [m] (a clean position signal)
 MIN_PATH_TOLERANCE_M = 0.01
 
@@ -36,7 +99,8 @@ class ParameterEstimate:
     Attributes
     ----------
     name : str
-        Symbol (f, f1, λ, κ = f1 λ, ξ).
+        Symbol: f, f1, lambda, kappa = f1 λ, and the transport's speed ratio, xi (constant ratio)
+        or beta (flight spill).
     key : str
         Scenario key (dotted) the value goes to, or "" for a derived quantity.
     value, ci_low, ci_high : float
@@ -52,7 +116,7 @@ class ParameterEstimate:
         determines it.
     variance_inflation : float
         Of its regressor among the others (unit-norm columns) [-]: 1 orthogonal, > 1000
-        unidentifiable; NaN for derived parameters (λ, ξ).
+        unidentifiable; NaN for derived parameters (λ) and the speed ratio (ξ, β).
     """
 
     name: str
@@ -133,6 +197,10 @@ class CalibrationResult:
         (:mod:`scraperflow.calibrate.shares`).
     no_load_power_w : ndarray or None
         Predicted power of the empty conveyor at the logged chain speeds [W].
+    transport : dict
+        The transport model the load history ran (``model``), its speed ratio's name and key
+        (``parameter``, ``key``), whether it was fitted (``fitted``), the value used (``value``) and
+        the parameters held at the scenario's values (``held``: key → value [kg/m]).
     """
 
     parameters: tuple
@@ -158,6 +226,7 @@ class CalibrationResult:
     timings_s: dict = field(default_factory=dict)
     derived: tuple = ()
     no_load_power_w: np.ndarray | None = None
+    transport: dict = field(default_factory=dict)
 
     def derived_value(self, name: str):
         """The derived estimate ``name`` (e.g. ``no_load_share``, ``head_share``)."""
@@ -232,8 +301,9 @@ def _passes(pieces: list[PathPiece], log: MeasuredLog, predicted_w, no_load_w) -
     return tuple(out)
 
 
-def fit_coal_velocity_ratio(pieces, c, p, log: MeasuredLog, xi0: float):
-    """ξ by nonlinear least squares on the delivered flow (scipy.optimize.least_squares) [-].
+def fit_speed_ratio(pieces, c, p, log: MeasuredLog, tp: TransportParameter | None = None):
+    """The transport's speed ratio (ξ or β, :func:`transport_parameter`) by nonlinear least squares on
+    the delivered flow (scipy.optimize.least_squares) [-].
 
     Returns
     -------
@@ -241,26 +311,31 @@ def fit_coal_velocity_ratio(pieces, c, p, log: MeasuredLog, xi0: float):
 
     Notes
     -----
-    The interval is ±1.96 s √((JᵀJ)⁻¹) with the variance inflated by (1 + ρ)/(1 − ρ) for
-    residuals of lag-1 autocorrelation ρ (AR(1) effective sample size).
+    The misfit is Q_out(t; r) − Q_measured(t) with Q_out the head flux of the model along the
+    logged path: ξ v_j M(L, t) (constant ratio) or f(M(L, t)) = v_j [M − (1 − β) G(M)] (flight
+    spill, M* and δ held). The interval is ±1.96 s √((JᵀJ)⁻¹) with the variance inflated by
+    (1 + ρ)/(1 − ρ) for residuals of lag-1 autocorrelation ρ (AR(1) effective sample size).
     """
+    tp = transport_parameter(c) if tp is None else tp
+    sym = tp.symbol
     q = log.delivered_kg_per_s
     ok = np.isfinite(q)
     t = log.time_s
-    # The misfit is flat and rough in ξ (the flow carries ξ only through its transients): scan
-    # first on a coarse grid (at CFL = 1 the transport is an exact shift on any grid, so it
-    # changes only the resolution of the loading zones, ~16x cheaper), then refine on the
-    # scenario's grid with least_squares from the best scanned value.
+    # The misfit is flat and rough in the ratio (the flow carries it only through its transients):
+    # scan first on a coarse grid (at CFL = 1 the transport is an exact shift on any grid, plus the
+    # spill correction with flight spill; the grid changes only the resolution, ~16x cheaper),
+    # then refine on the scenario's grid with least_squares from the best scanned value.
     coarse = dataclasses.replace(c, dx_m=max(c.dx_m, XI_FIT_DX_M)) if c.cfl == 1.0 else c
 
     def resid(x, cp=c):
-        d = drive_path(pieces, cp, p, t, coal_velocity_ratio=float(x[0]))
+        d = drive_path(pieces, cp, p, t, **{tp.keyword: float(x[0])})
         return (d.delivered_kg_per_s - q)[ok]
 
-    scan = np.linspace(0.5, 1.0, 21)
+    r_lo, r_hi = RATIO_RANGE
+    scan = np.linspace(r_lo, r_hi, 21)
     cost = [float(np.sum(resid([x], coarse) ** 2)) for x in scan]
     best = float(scan[int(np.argmin(cost))])
-    lo, hi = max(0.5, best - 0.05), min(1.0, best + 0.05)
+    lo, hi = max(r_lo, best - 0.05), min(r_hi, best + 0.05)
     sol = least_squares(resid, x0=[best], bounds=([lo], [hi]), diff_step=0.02, x_scale=[0.05], xtol=1e-3,
                         max_nfev=8)
     r = sol.fun
@@ -269,17 +344,17 @@ def fit_coal_velocity_ratio(pieces, c, p, log: MeasuredLog, xi0: float):
     jtj = float(sol.jac[:, 0] @ sol.jac[:, 0])
     rho = min(max(F.lag1_autocorrelation(r, log.segment[ok]), 0.0), 0.99)
     if jtj <= 0:
-        return float(sol.x[0]), -math.inf, math.inf, False, "the delivered flow does not depend on ξ over this log"
+        return float(sol.x[0]), -math.inf, math.inf, False, f"the delivered flow does not depend on {sym} over this log"
     half = 1.96 * math.sqrt(s2 / jtj * (1 + rho) / (1 - rho))
-    xi = float(sol.x[0])
-    ident = half < 0.5 * xi
-    return xi, xi - half, xi + half, ident, "" if ident else "interval wider than ±50 % of the value"
+    value = float(sol.x[0])
+    ident = half < 0.5 * value
+    return value, value - half, value + half, ident, "" if ident else "interval wider than ±50 % of the value"
 
 
 def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator, n_boot: int = 400,
-              fit_until_s: float | None = None, fit_xi: bool | None = None,
+              fit_until_s: float | None = None, fit_transport: bool | None = None,
               tolerance_m: float | None = None) -> CalibrationResult:
-    """Fit the scenario's friction-type coefficients (and ξ) to a drive log.
+    """Fit the scenario's friction-type coefficients (and the transport's speed ratio) to a drive log.
 
     Parameters
     ----------
@@ -292,8 +367,14 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
         Bootstrap replicates.
     fit_until_s : float, optional
         Fit only rows with t ≤ this [s]; the rest are predicted (held out).
-    fit_xi : bool, optional
-        Fit ξ on the delivered flow (default: when ``delivered_t_per_h`` is logged).
+    fit_transport : bool, optional
+        Fit the speed ratio of the scenario's transport model on the delivered flow (default: when
+        ``delivered_t_per_h`` is logged): ξ with the constant ratio, β with flight spill (M* and δ
+        held at the scenario's values; :func:`transport_parameter`).
+
+    Notes
+    -----
+    The load history always runs the scenario's transport model (``coal.transport_model``).
     tolerance_m : float, optional
         Path-piece tolerance [m] (:func:`~scraperflow.calibrate.drive.pieces_from_samples`);
         default :func:`path_tolerance_m` from the position noise.
@@ -309,17 +390,19 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
     if span[0] < -1.0 or span[1] > c.length_m + 1.0:
         messages.append(f"shearer_position_m [m] spans {span[0]:.1f}–{span[1]:.1f} m, outside the face "
                         f"0–{c.length_m:g} m of the scenario: is this the right conveyor?")
-    xi_est = None
-    if fit_xi is None:
-        fit_xi = log.delivered_kg_per_s is not None
-    if fit_xi and log.delivered_kg_per_s is None:
-        raise InputError("log column delivered_t_per_h [t/h]: missing column, needed to fit ξ")
-    if fit_xi:
-        xi_est = fit_coal_velocity_ratio(pieces, c, p, log, c.coal_velocity_ratio)
-        timings["xi_fit"] = time.perf_counter() - t0
+    tp = transport_parameter(c)
+    sym = tp.symbol
+    ratio_est = None
+    if fit_transport is None:
+        fit_transport = log.delivered_kg_per_s is not None
+    if fit_transport and log.delivered_kg_per_s is None:
+        raise InputError(f"log column delivered_t_per_h [t/h]: missing column, needed to fit {sym} ({tp.key})")
+    if fit_transport:
+        ratio_est = fit_speed_ratio(pieces, c, p, log, tp)
+        timings[f"{tp.name}_fit"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-    xi = xi_est[0] if xi_est and xi_est[3] else c.coal_velocity_ratio
-    d: DrivenLoads = drive_path(pieces, c, p, log.time_s, coal_velocity_ratio=xi)
+    ratio = ratio_est[0] if ratio_est and ratio_est[3] else tp.prior
+    d: DrivenLoads = drive_path(pieces, c, p, log.time_s, **{tp.keyword: ratio})
     timings["model"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     mask = np.ones(log.time_s.size, bool) if fit_until_s is None else log.time_s <= fit_until_s
@@ -359,12 +442,13 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
         reason = "λ = κ/f1 > 1, outside the admitted range [0, 1]"
     est.append(ParameterEstimate("lambda", "resistance.lateral_pressure_coefficient", lam, float(lo), float(hi),
                                  p.lateral_pressure_coefficient, not reason, reason, _rel_half(lam, lo, hi)))
-    if xi_est is not None:
-        v, lo, hi, ident, why = xi_est
+    if ratio_est is not None:
+        v, lo, hi, ident, why = ratio_est
         if not fit_ok:
             ident, why = False, "power fit failed (R² too low)"
-        est.append(ParameterEstimate("xi", "coal.coal_velocity_ratio", v, lo, hi, c.coal_velocity_ratio, ident, why,
-                                     _rel_half(v, lo, hi)))
+        est.append(ParameterEstimate(tp.name, tp.key, v, lo, hi, tp.prior, ident, why, _rel_half(v, lo, hi)))
+    transport = {"model": tp.model.value, "parameter": tp.name, "key": tp.key, "fitted": ratio_est is not None,
+                 "value": float(ratio), "held": dict(tp.held), "description": tp.describe(ratio_est is not None)}
     on_bound = [e.name for e in est[:3] if "bound" in e.reason]
     if fit_ok and on_bound:
         messages.append(f"{', '.join(on_bound)} sit(s) on the bound of the admitted range: the log may come from "
@@ -384,7 +468,7 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
         passes=_passes(pieces, log, lf.predicted_w, p0_w), mae_w=mae,
         mae_fraction=mae / float(np.mean(log.power_w[sel])),
         scenario=calibrated_scenario(scenario, est), path_tolerance_m=tol, path_pieces=len(pieces),
-        timings_s=timings, derived=(no_load, *split), no_load_power_w=p0_w)
+        timings_s=timings, derived=(no_load, *split), no_load_power_w=p0_w, transport=transport)
     return result
 
 

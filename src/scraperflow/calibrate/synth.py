@@ -15,6 +15,8 @@ import pandas as pd
 from scraperflow.adapter import cut_params, mech_params
 from scraperflow.calibrate import fit as F
 from scraperflow.calibrate.drive import PathPiece, drive_path, pieces_from_samples
+from scraperflow.calibrate.run import transport_parameter
+from scraperflow.errors import UnsupportedSettingError
 from scraperflow.scenario import Scenario
 
 
@@ -116,7 +118,8 @@ def _position(pieces, t):
 
 
 def synthesize(scenario: Scenario, settings: SynthSettings, rng: np.random.Generator,
-               theta_true=None, xi_true: float | None = None) -> tuple[pd.DataFrame, dict]:
+               theta_true=None, xi_true: float | None = None,
+               beta_true: float | None = None) -> tuple[pd.DataFrame, dict]:
     """A synthetic log (DataFrame in the log format) and the true parameters.
 
     Parameters
@@ -127,16 +130,33 @@ def synthesize(scenario: Scenario, settings: SynthSettings, rng: np.random.Gener
     theta_true : array_like, optional
         True (f, f1, κ) [-] (default the scenario's).
     xi_true : float, optional
-        True ξ [-] (default the scenario's).
+        True ξ [-] of the constant-ratio model (default the scenario's); refused with flight spill.
+    beta_true : float, optional
+        True β [-] of the flight-spill closure (default the scenario's; M* and δ the scenario's);
+        refused with the constant ratio.
 
     Returns
     -------
     (frame, truth) : DataFrame, dict
-        ``truth`` holds f, f1, kappa, lambda, xi.
+        ``truth`` holds f, f1, kappa, lambda and the speed ratio of the scenario's transport model:
+        xi (constant ratio) or beta (flight spill).
+
+    Raises
+    ------
+    UnsupportedSettingError
+        ``xi_true`` with flight spill or ``beta_true`` with the constant ratio (the scenario's
+        ``coal.transport_model`` decides which one the log is generated with).
     """
     c, p = cut_params(scenario), mech_params(scenario)
     theta = F.theta_of(p) if theta_true is None else np.asarray(theta_true, float)
-    xi = c.coal_velocity_ratio if xi_true is None else float(xi_true)
+    tp = transport_parameter(c)
+    given = {"xi": xi_true, "beta": beta_true}
+    other = "beta" if tp.name == "xi" else "xi"
+    if given[other] is not None:
+        raise UnsupportedSettingError("coal.transport_model", f"{other}_true is not a parameter of the scenario's "
+                                      f"transport model {tp.model.value!r} (its speed ratio is {tp.name}_true, "
+                                      f"{tp.key})")
+    ratio = tp.prior if given[tp.name] is None else float(given[tp.name])
     pieces = synthetic_path(scenario, settings, rng)
     t_end = pieces[-1].t1_s
     steps = settings.dt_s * (1.0 + rng.uniform(-settings.jitter, settings.jitter, int(t_end / settings.dt_s * 1.5) + 10))
@@ -151,7 +171,7 @@ def synthesize(scenario: Scenario, settings: SynthSettings, rng: np.random.Gener
         a = rng.uniform(0.1, 0.9) * t_end
         keep &= ~((t > a) & (t < a + rng.uniform(30, 120)))
     t, x, vj = t[keep], x[keep], vj[keep]
-    d = drive_path(sampled, c, p, t, coal_velocity_ratio=xi)
+    d = drive_path(sampled, c, p, t, **{tp.keyword: ratio})
     clean_w = F.predicted_power_w(p, theta, d)
     e = np.empty(t.size)
     s = settings.noise_kw * 1e3
@@ -177,5 +197,5 @@ def synthesize(scenario: Scenario, settings: SynthSettings, rng: np.random.Gener
         q = d.delivered_kg_per_s * 3.6
         frame["delivered_t_per_h"] = np.round(np.maximum(0.0, q * (1 + rng.normal(0, 0.03, t.size))), 3)
     truth = {"f": float(theta[0]), "f1": float(theta[1]), "kappa": float(theta[2]),
-             "lambda": float(theta[2] / theta[1]), "xi": xi}
+             "lambda": float(theta[2] / theta[1]), tp.name: ratio}
     return frame, truth

@@ -68,3 +68,46 @@ def test_bad_options_exit_2(tmp_path):
     assert res.exit_code == 2 and "--true-f [-]" in res.output
     res = run.invoke(main, ["calibrate"])
     assert res.exit_code == 2 and "LOG_FILE" in res.output
+
+
+def test_flight_spill_log_calibrates_beta_and_writes_it(tmp_path):
+    """Default (flight-spill) scenario: --true-beta, β fitted on the delivered flow and written as
+    coal.surcharge_speed_ratio; ξ is never written (the scenario refuses ξ ≠ 1 with flight spill)."""
+    import tomllib
+
+    scen = tmp_path / "face.toml"
+    scen.write_text(scenario_to_toml(short_face()))
+    log = tmp_path / "log.csv"
+    run = CliRunner()
+    res = run.invoke(main, ["calibrate", "--synthesize", str(log), str(scen), "--seed", "5", "--delivered",
+                            "--true-beta", "0.8123"])
+    assert res.exit_code == 0, res.output
+    assert "beta = 0.8123" in res.output
+    out = tmp_path / "out"
+    res = run.invoke(main, ["calibrate", str(log), str(scen), "--out", str(out), "--bootstrap", "60", "--no-figures"])
+    assert res.exit_code == 0, res.output
+    assert "transport flight_spill: β (coal.surcharge_speed_ratio) fitted on the delivered flow" in res.output
+    doc = json.loads((out / "calibration.json").read_text())
+    beta = next(p for p in doc["parameters"] if p["name"] == "beta")
+    assert beta["key"] == "coal.surcharge_speed_ratio" and beta["identifiable"]
+    assert abs(beta["value"] / 0.8123 - 1) < 0.01
+    assert not any(p["name"] == "xi" for p in doc["parameters"])
+    assert doc["transport"]["model"] == "flight_spill" and doc["settings"]["fit_transport"]
+    assert set(doc["transport"]["held"]) == {"coal.flight_held_load_kg_per_m", "coal.spill_transition_kg_per_m"}
+    coal = tomllib.loads((out / "calibrated_scenario.toml").read_text())["coal"]
+    assert coal["surcharge_speed_ratio"] == beta["value"] and coal.get("coal_velocity_ratio", 1.0) == 1.0
+    cal = load_scenario(out / "calibrated_scenario.toml")
+    assert cal.coal.transport_model.value == "flight_spill" and cal.coal.surcharge_speed_ratio == beta["value"]
+    table = pd.read_csv(out / "parameters.csv", comment="#")
+    assert list(table["parameter"]) == ["f", "f1", "kappa", "lambda", "beta"]
+
+
+def test_true_ratio_of_the_other_transport_model_exits_2(tmp_path):
+    scen = tmp_path / "face.toml"
+    scen.write_text(scenario_to_toml(short_face()))
+    run = CliRunner()
+    res = run.invoke(main, ["calibrate", "--synthesize", str(tmp_path / "a.csv"), str(scen), "--true-xi", "0.9"])
+    assert res.exit_code == 2 and "--true-xi [-]" in res.output and "--true-beta" in res.output
+    scen.write_text(scenario_to_toml(short_face(transport_model="constant_ratio")))
+    res = run.invoke(main, ["calibrate", "--synthesize", str(tmp_path / "a.csv"), str(scen), "--true-beta", "0.9"])
+    assert res.exit_code == 2 and "--true-beta [-]" in res.output

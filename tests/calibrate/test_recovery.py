@@ -163,8 +163,9 @@ def test_xi_fitted_on_the_delivered_flow(tmp_path):
 def test_beta_fitted_on_the_delivered_flow_with_flight_spill(tmp_path, scenario, beta_true):
     """Flight-spill scenario (the default): β is fitted on the delivered flow f(M_head), M* and δ held.
 
-    β off the scan grid (steps of 0.025), either side of the scenario's 0.749. Measured: 0.8123 →
-    see docs/calibration.md; the interval is ±0.1 % (3 % white noise on the belt scale).
+    β off the scan grid (steps of 0.025), either side of the scenario's 0.749. Measured (seed 21):
+    0.8123 → 0.81191 [0.81143, 0.81240], 0.6871 → 0.68724 [0.68683, 0.68765] (3 % white noise
+    on the belt scale); f 0.2989, f1 0.498 (true 0.3, 0.5).
     """
     from scraperflow.calibrate.synth import SynthSettings, synthesize
 

@@ -58,6 +58,7 @@ def summary_dict(r: CalibrationResult, log_name: str, seed: int | None, settings
         "parameters": [e.__dict__ for e in r.parameters],
         "derived": [d.__dict__ for d in r.derived],
         "passes": [p.__dict__ for p in r.passes],
+        "transport": dict(r.transport),
         "messages": list(r.messages), "timings_s": r.timings_s,
         "calibrated_scenario": r.scenario.model_dump(mode="json"),
     }
@@ -141,7 +142,8 @@ def write_outputs(r: CalibrationResult, out_dir: str | Path, *, log_name: str, s
         write_json(out.file("calibration.json"), summary_dict(r, log_name, seed, settings))
         write_csv(out.file("parameters.csv"), parameters_frame(r),
                   header_comment=f"scraperflow calibrate: fitted parameters of {log_name}; 95 % moving-block "
-                                 "bootstrap intervals; kappa = f1*lambda")
+                                 "bootstrap intervals; kappa = f1*lambda"
+                                 + (f"; {r.transport['description']}" if r.transport else ""))
         write_text(out.file("calibrated_scenario.toml"),
                    f"# calibrated to {log_name} by scraperflow calibrate (R² = {r.r2:.4f})\n" + scenario_to_toml(r.scenario))
         write_csv(out.file("fit_series.csv"), pd.DataFrame({

@@ -1,4 +1,4 @@
-"""``scraperflow calibrate``: fit resistance coefficients (and ξ) to a measured drive log.
+"""``scraperflow calibrate``: fit resistance coefficients (and the transport's speed ratio ξ or β) to a drive log.
 
 ``scraperflow calibrate --synthesize OUT.csv`` writes a synthetic log from the model instead.
 """
@@ -30,7 +30,9 @@ def _theta_option(value, name):
               help="Gaps longer than this split the log into segments [s] (default max(10 s, 10 × median step)).")
 @click.option("--fit-until-s", type=float, default=None, metavar="S",
               help="Fit on rows up to this time [s]; predict the rest (held-out check).")
-@click.option("--fit-xi/--no-fit-xi", default=None, help="Fit ξ on delivered_t_per_h (default: when it is logged).")
+@click.option("--fit-transport/--no-fit-transport", "--fit-xi/--no-fit-xi", "fit_transport", default=None,
+              help="Fit the transport's speed ratio on delivered_t_per_h: ξ (constant_ratio) or β (flight_spill, "
+                   "M* and δ held) (default: when it is logged).")
 @click.option("--path-tolerance-m", type=float, default=None, metavar="M",
               help="Largest deviation of a logged position from its straight path piece [m] "
                    "(default max(0.01 m, 4 × the estimated position noise)).")
@@ -51,10 +53,13 @@ def _theta_option(value, name):
 @click.option("--true-f", type=float, default=None, help="--synthesize: true chain–pan friction f [-].")
 @click.option("--true-f1", type=float, default=None, help="--synthesize: true coal–pan friction f1 [-].")
 @click.option("--true-lambda", type=float, default=None, help="--synthesize: true lateral pressure coefficient λ [-].")
-@click.option("--true-xi", type=float, default=None, help="--synthesize: true coal/chain velocity ratio ξ [-].")
-def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_until_s, fit_xi, path_tolerance_m,
-              no_figures, synth_out, passes, noise_kw, noise_phi, dt_s, gaps, delivered, per_drive, pieces_per_pass,
-              haulage_range, true_f, true_f1, true_lambda, true_xi):
+@click.option("--true-xi", type=float, default=None,
+              help="--synthesize: true coal/chain velocity ratio ξ [-] (constant_ratio scenarios).")
+@click.option("--true-beta", type=float, default=None,
+              help="--synthesize: true surcharge speed ratio β [-] (flight_spill scenarios; M* and δ the scenario's).")
+def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_until_s, fit_transport,
+              path_tolerance_m, no_figures, synth_out, passes, noise_kw, noise_phi, dt_s, gaps, delivered, per_drive,
+              pieces_per_pass, haulage_range, true_f, true_f1, true_lambda, true_xi, true_beta):
     """Calibrate SCENARIO_FILE (default: the case study) to the drive log LOG_FILE (CSV or Parquet)."""
     import time
 
@@ -67,7 +72,7 @@ def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_u
             raise InputError("--synthesize takes at most one argument, the scenario file")
         _synthesize(load_scenario(log_file), synth_out, seed=seed, passes=passes, noise_kw=noise_kw,
                     noise_phi=noise_phi, dt_s=dt_s, gaps=gaps, delivered=delivered, per_drive=per_drive,
-                    truth=(true_f, true_f1, true_lambda), xi=true_xi, pieces=tuple(pieces_per_pass),
+                    truth=(true_f, true_f1, true_lambda), xi=true_xi, beta=true_beta, pieces=tuple(pieces_per_pass),
                     haulage=tuple(haulage_range))
         return
     if log_file is None:
@@ -83,12 +88,13 @@ def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_u
     t_read = time.perf_counter() - t0
     scenario = load_scenario(scenario_file)
     result = run_calibration(log, scenario, rng=np.random.default_rng(seed), n_boot=n_boot, fit_until_s=fit_until_s,
-                             fit_xi=fit_xi, tolerance_m=path_tolerance_m)
+                             fit_transport=fit_transport, tolerance_m=path_tolerance_m)
     t0 = time.perf_counter()
     settings = {"scenario": str(scenario_file) if scenario_file else "embedded case study",
                 "scenario_name": scenario.name, "bootstrap_replicates": n_boot, "gap_limit_s": log.gap_limit_s,
                 "dropped_rows": log.dropped_rows, "fit_until_s": fit_until_s,
-                "fit_xi": bool(fit_xi) if fit_xi is not None else log.delivered_kg_per_s is not None,
+                "fit_transport": bool(fit_transport) if fit_transport is not None else log.delivered_kg_per_s is not None,
+                "transport_model": scenario.coal.transport_model.value,
                 "path_tolerance_m": path_tolerance_m}
     names = write_outputs(result, out_dir, log_name=Path(log_file).name, seed=seed, figures=not no_figures,
                           settings=settings)
@@ -123,6 +129,8 @@ def _report(result, log, out_dir, names, timings):
               f"({100 * result.mae_fraction:.2f} %); residual lag-1 autocorrelation {result.residual_lag1:.2f}; "
               f"bootstrap block {result.block_length} samples; condition number {result.condition_number:.3g}; "
               f"path: {result.path_pieces} pieces at tolerance {result.path_tolerance_m:.3g} m")
+    if result.transport:
+        con.print(result.transport["description"])
     for m in result.messages:
         con.print(f"[bold yellow]warning[/] {m}")
     if not result.fit_ok:
@@ -140,7 +148,7 @@ def _pct(x) -> str:
 
 
 def _synthesize(scenario, out_path: Path, *, seed, passes, noise_kw, noise_phi, dt_s, gaps, delivered, per_drive,
-                truth, xi, pieces=(2, 3), haulage=(4.0, 9.0)):
+                truth, xi, beta=None, pieces=(2, 3), haulage=(4.0, 9.0)):
     import numpy as np
 
     from scraperflow.adapter import mech_params
@@ -157,15 +165,24 @@ def _synthesize(scenario, out_path: Path, *, seed, passes, noise_kw, noise_phi, 
     f, f1, lam = truth
     for v, n in ((f, "--true-f"), (f1, "--true-f1"), (lam, "--true-lambda")):
         _theta_option(v, n)
-    if xi is not None and not (0.5 <= xi <= 1):
-        raise InputError(f"--true-xi [-] must lie in [0.5, 1], got {xi}")
+    for v, n in ((xi, "--true-xi"), (beta, "--true-beta")):
+        if v is not None and not (0.5 <= v <= 1):
+            raise InputError(f"{n} [-] must lie in [0.5, 1], got {v}")
+    model = scenario.coal.transport_model.value
+    if xi is not None and model != "constant_ratio":
+        raise InputError(f"--true-xi [-]: the scenario's coal.transport_model is {model!r}, whose speed ratio is β; "
+                         "use --true-beta (or a constant_ratio scenario)")
+    if beta is not None and model != "flight_spill":
+        raise InputError(f"--true-beta [-]: the scenario's coal.transport_model is {model!r}, whose speed ratio is ξ; "
+                         "use --true-xi (or a flight_spill scenario)")
     f = p.chain_pan_friction if f is None else f
     f1 = p.coal_pan_friction if f1 is None else f1
     lam = p.lateral_pressure_coefficient if lam is None else lam
     settings = SynthSettings(passes=passes, noise_kw=noise_kw, noise_phi=noise_phi, dt_s=dt_s, gaps=gaps,
                              delivered=delivered, per_drive=per_drive, pieces_per_pass=pieces,
                              haulage_m_per_min=haulage)
-    frame, tr = synthesize(scenario, settings, np.random.default_rng(seed), theta_true=[f, f1, f1 * lam], xi_true=xi)
+    frame, tr = synthesize(scenario, settings, np.random.default_rng(seed), theta_true=[f, f1, f1 * lam], xi_true=xi,
+                           beta_true=beta)
     truth_text = ", ".join(f"{k} = {v:.6g}" for k, v in tr.items())
     if out_path.suffix.lower() in (".parquet", ".pq"):
         from scraperflow.io import atomic_path

@@ -15,7 +15,8 @@ from scraperflow.report.model import Cell, Section, Table, fmt
 
 #: symbols of the fitted parameters as an engineer reads them
 SYMBOLS = {"f": "f (chain–pan friction)", "f1": "f1 (coal–pan friction)", "kappa": "κ = f1·λ (lateral-pressure term)",
-           "lambda": "λ (lateral pressure coefficient)", "xi": "ξ (coal/chain velocity ratio)"}
+           "lambda": "λ (lateral pressure coefficient)", "xi": "ξ (coal/chain velocity ratio)",
+           "beta": "β (surcharge speed ratio, flight spill)"}
 DERIVED = {"no_load_share": "no-load share of the energy", "head_share": "head drives' share of the power",
            "tail_share": "tail drives' share of the power"}
 FIGURES = ["power_fit.png", "residuals.png", "energy_per_pass.png"]
@@ -109,6 +110,12 @@ def passes_table(key: str, passes: list[dict], fit_until_s=None) -> Table:
                                                         "not fitted."))
 
 
+def _ratio_symbol(doc: dict) -> str:
+    """ξ or β: the speed ratio of the run's transport model (older folders: ξ, the constant ratio)."""
+    return "β" if (doc.get("transport") or {}).get("model") == "flight_spill" or (
+        (doc.get("settings") or {}).get("transport_model") == "flight_spill") else "ξ"
+
+
 def calibrate_section(folder: Path, doc: dict, key: str, figures, versions) -> Section:
     """The section of one calibrate run folder."""
     st = doc.get("settings") or {}
@@ -124,7 +131,14 @@ def calibrate_section(folder: Path, doc: dict, key: str, figures, versions) -> S
         sec.settings += [("gap limit", f"{fmt(st.get('gap_limit_s'))} s"),
                          ("rows dropped (missing values)", str(st.get("dropped_rows", "—"))),
                          ("fitted up to", "all rows" if st.get("fit_until_s") is None else f"{fmt(st['fit_until_s'])} s"),
-                         ("ξ fitted on the delivered flow", "yes" if st.get("fit_xi") else "no")]
+                         ("transport model", str(st.get("transport_model", (doc.get("transport") or {}).get(
+                             "model", "constant_ratio")))),
+                         (f"{_ratio_symbol(doc)} fitted on the delivered flow",
+                          "yes" if st.get("fit_transport", st.get("fit_xi")) else "no")]
+    held = (doc.get("transport") or {}).get("held") or {}
+    if held:
+        sec.settings.append(("flight spill: held at the scenario's values (not fitted)",
+                             ", ".join(f"{k} = {fmt(v)} kg/m" for k, v in held.items())))
     sec.tables.append(parameters_table(f"{key}-parameters", params))
     if doc.get("derived"):
         sec.tables.append(derived_table(f"{key}-derived", doc["derived"]))

@@ -208,17 +208,14 @@ def test_the_log_generator_refuses_the_other_models_ratio(scenario):
 
 
 def test_shipped_example_log_recovers_its_known_parameters():
-    """examples/logs/shuttle_2passes.csv: written by --synthesize (seed 11) with f 0.32, f1 0.52, λ 0.45.
-
-    It was written when the log generator ran the constant ratio ξ = 1 whatever the scenario said,
-    so it is a log of the constant-ratio case study and is calibrated with that scenario.
-    """
+    """examples/logs/shuttle_2passes.csv: written by --synthesize (seed 11) with f 0.32, f1 0.52, λ 0.45 on the
+    default (flight-spill, β 0.749) case study; calibrated with that scenario."""
     from pathlib import Path
 
-    from scraperflow.scenario import case_study
+    from scraperflow.scenario import load_scenario
 
     path = Path(__file__).resolve().parents[2] / "examples" / "logs" / "shuttle_2passes.csv"
-    r = calibrate(read_log(path), case_study("constant_ratio"), rng=np.random.default_rng(0), n_boot=200)
+    r = calibrate(read_log(path), load_scenario(None), rng=np.random.default_rng(0), n_boot=200)
     truth = {"f": 0.32, "f1": 0.52, "kappa": 0.52 * 0.45, "lambda": 0.45}
     for k, v in truth.items():
         e = r.parameter(k)

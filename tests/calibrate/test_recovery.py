@@ -5,7 +5,9 @@ Recovery logs are what a calibration log of a real face contains (docs/calibrati
 haulage-speed pieces per pass over 3–10 m/min, a chain speed per pass over 34–56 m/min (VFD
 drives), stops, reversals, ±30 % sampling jitter, 2 logging gaps and NaN rows, and AR(1) power
 noise of σ = 16 kW, φ = 0.8 at 1 Hz: ≈ 4 % of the mean power (≈ 410 kW), i.e. a MAE of ≈ 3 %,
-the misfit a published AFC resistance model left against measured motor current.
+the misfit a published AFC resistance model left against measured motor current. The face is the
+default scenario shortened: its transport is flight spill (β 0.749, M* 0, δ 382.8 kg/m), which
+the log generator and the calibration both run.
 """
 
 from __future__ import annotations
@@ -37,9 +39,9 @@ def _recover(tmp_path, scenario, seeds, **settings):
 def test_recovery_over_24_realistic_logs(tmp_path, scenario):
     """24 logs, random true θ: coverage 85–100 %; f and f1 identified in every log and within 2 % in ≥ 90 %.
 
-    Measured (24 logs, ≈ 14 s): coverage f 100 %, f1 100 %, κ 100 %, λ 100 %; within 2 %: f 100 %
-    (max 0.9 %), f1 96 % (median 0.55 %, max 3.6 %). κ = f1 λ and λ are determined to ±10–60 %
-    (median error 7 %): the lateral-pressure term is 2–6 % of the power, so no power log at this
+    Measured with flight spill (24 logs, 25 s CPU): coverage f 100 %, f1 100 %, κ 100 %, λ 100 %;
+    within 2 %: f 100 % (max 0.8 %), f1 100 % (median 0.40 %, max 2.0 %). κ = f1 λ and λ are
+    determined to ±8–68 % (median error 7 %): the lateral-pressure term is 2–6 % of the power, so no power log at this
     noise pins it to 2 %; they are never counted as recovered to 2 %, and the tool never reports
     them to better than the 2 % they miss by.
     """
@@ -100,8 +102,8 @@ def test_without_per_drive_columns_the_split_is_the_models_and_says_so(tmp_path,
 def test_held_out_passes_power_mae_within_3_percent(tmp_path, scenario, noise_kw):
     """Fit on the first half of a 4-pass log, predict the second: the held-out MAE is the noise's own.
 
-    Measured (seed 11): held-out MAE 7.9 kW = 2.1 % at σ = 10 kW and 12.6 kW = 3.3 % at σ = 16 kW,
-    0.99 × the noise's MAE σ√(2/π) in both: the calibrated model adds nothing to the misfit, so
+    Measured (seed 11, flight spill): held-out MAE 7.9 kW = 1.86 % at σ = 10 kW and 12.6 kW = 2.97 %
+    at σ = 16 kW, 0.99 × the noise's MAE σ√(2/π) in both: the calibrated model adds nothing to the misfit, so
     the ≤ 3 % criterion is met whenever the log's own noise is below it.
     """
     write_synthetic(tmp_path / "h.csv", scenario, 11, passes=4, noise_kw=noise_kw)

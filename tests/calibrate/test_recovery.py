@@ -184,8 +184,8 @@ def test_beta_fitted_on_the_delivered_flow_with_flight_spill(tmp_path, scenario,
     with pytest.raises(KeyError):
         r.parameter("xi")
     # the power fit ran on the load history at the fitted β: θ recovered
-    assert r.parameter("f").value == pytest.approx(0.3, rel=0.02)
-    assert r.parameter("f1").value == pytest.approx(0.5, rel=0.03)
+    assert r.parameter("f").value == pytest.approx(0.3, rel=0.01)  # at the prior β instead: 0.2938
+    assert r.parameter("f1").value == pytest.approx(0.5, rel=0.01)
     # the calibrated scenario: β written, ξ untouched (flight spill refuses ξ ≠ 1), M* and δ as they were
     coal = r.scenario.coal
     assert coal.transport_model.value == "flight_spill" and coal.surcharge_speed_ratio == pytest.approx(beta.value)

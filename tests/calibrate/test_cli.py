@@ -100,6 +100,16 @@ def test_flight_spill_log_calibrates_beta_and_writes_it(tmp_path):
     assert cal.coal.transport_model.value == "flight_spill" and cal.coal.surcharge_speed_ratio == beta["value"]
     table = pd.read_csv(out / "parameters.csv", comment="#")
     assert list(table["parameter"]) == ["f", "f1", "kappa", "lambda", "beta"]
+    # the report section names β and the held M*, δ (scraperflow.report.calibration)
+    from scraperflow.report.html import build_report
+
+    sec = build_report([out], timestamp=False).sections[0]
+    rows = {row[0].text: row for row in next(t for t in sec.tables if t.key.endswith("-parameters")).rows}
+    assert rows["β (surcharge speed ratio, flight spill)"][7].text == "coal.surcharge_speed_ratio"
+    settings = dict(sec.settings)
+    assert settings["transport model"] == "flight_spill" and settings["β fitted on the delivered flow"] == "yes"
+    assert "coal.spill_transition_kg_per_m = 382.8 kg/m" in settings["flight spill: held at the scenario's values "
+                                                                   "(not fitted)"]
 
 
 def test_true_ratio_of_the_other_transport_model_exits_2(tmp_path):

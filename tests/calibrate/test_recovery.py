@@ -5,7 +5,9 @@ Recovery logs are what a calibration log of a real face contains (docs/calibrati
 haulage-speed pieces per pass over 3–10 m/min, a chain speed per pass over 34–56 m/min (VFD
 drives), stops, reversals, ±30 % sampling jitter, 2 logging gaps and NaN rows, and AR(1) power
 noise of σ = 16 kW, φ = 0.8 at 1 Hz: ≈ 4 % of the mean power (≈ 410 kW), i.e. a MAE of ≈ 3 %,
-the misfit a published AFC resistance model left against measured motor current.
+the misfit a published AFC resistance model left against measured motor current. The face is the
+default scenario shortened: its transport is flight spill (β 0.749, M* 0, δ 382.8 kg/m), which
+the log generator and the calibration both run.
 """
 
 from __future__ import annotations
@@ -37,9 +39,9 @@ def _recover(tmp_path, scenario, seeds, **settings):
 def test_recovery_over_24_realistic_logs(tmp_path, scenario):
     """24 logs, random true θ: coverage 85–100 %; f and f1 identified in every log and within 2 % in ≥ 90 %.
 
-    Measured (24 logs, ≈ 14 s): coverage f 100 %, f1 100 %, κ 100 %, λ 100 %; within 2 %: f 100 %
-    (max 0.9 %), f1 96 % (median 0.55 %, max 3.6 %). κ = f1 λ and λ are determined to ±10–60 %
-    (median error 7 %): the lateral-pressure term is 2–6 % of the power, so no power log at this
+    Measured with flight spill (24 logs, 25 s CPU): coverage f 100 %, f1 100 %, κ 100 %, λ 100 %;
+    within 2 %: f 100 % (max 0.8 %), f1 100 % (median 0.40 %, max 2.0 %). κ = f1 λ and λ are
+    determined to ±8–68 % (median error 7 %): the lateral-pressure term is 2–6 % of the power, so no power log at this
     noise pins it to 2 %; they are never counted as recovered to 2 %, and the tool never reports
     them to better than the 2 % they miss by.
     """
@@ -100,8 +102,8 @@ def test_without_per_drive_columns_the_split_is_the_models_and_says_so(tmp_path,
 def test_held_out_passes_power_mae_within_3_percent(tmp_path, scenario, noise_kw):
     """Fit on the first half of a 4-pass log, predict the second: the held-out MAE is the noise's own.
 
-    Measured (seed 11): held-out MAE 7.9 kW = 2.1 % at σ = 10 kW and 12.6 kW = 3.3 % at σ = 16 kW,
-    0.99 × the noise's MAE σ√(2/π) in both: the calibrated model adds nothing to the misfit, so
+    Measured (seed 11, flight spill): held-out MAE 7.9 kW = 1.86 % at σ = 10 kW and 12.6 kW = 2.97 %
+    at σ = 16 kW, 0.99 × the noise's MAE σ√(2/π) in both: the calibrated model adds nothing to the misfit, so
     the ≤ 3 % criterion is met whenever the log's own noise is below it.
     """
     write_synthetic(tmp_path / "h.csv", scenario, 11, passes=4, noise_kw=noise_kw)
@@ -139,23 +141,77 @@ def test_pure_noise_power_is_not_a_confident_fit(tmp_path, scenario):
 
 
 def test_xi_fitted_on_the_delivered_flow(tmp_path):
-    s = short_face(coal_velocity_ratio=1.0)
+    """Constant-ratio scenario: ξ of the flux ξ v_j M is fitted on the delivered flow."""
+    s = short_face(transport_model="constant_ratio", coal_velocity_ratio=1.0)
     rng = np.random.default_rng(21)
     from scraperflow.calibrate.synth import SynthSettings, synthesize
 
     frame, truth = synthesize(s, SynthSettings(passes=2, delivered=True), rng, theta_true=[0.3, 0.5, 0.2],
                               xi_true=0.85)
+    assert truth["xi"] == 0.85 and "beta" not in truth
     frame.to_csv(tmp_path / "x.csv", index=False)
     r = calibrate(read_log(tmp_path / "x.csv"), s, rng=np.random.default_rng(0), n_boot=100)
     xi = r.parameter("xi")
-    assert xi.identifiable and xi.ci_low <= 0.85 <= xi.ci_high
+    assert xi.identifiable and xi.ci_low <= 0.85 <= xi.ci_high and xi.key == "coal.coal_velocity_ratio"
     assert xi.value == pytest.approx(0.85, rel=0.01)
     assert r.scenario.coal.coal_velocity_ratio == pytest.approx(xi.value)
     assert r.parameter("f").value == pytest.approx(0.3, rel=0.02)
+    assert r.transport["model"] == "constant_ratio" and r.transport["held"] == {}
+    with pytest.raises(KeyError):
+        r.parameter("beta")
+
+
+@pytest.mark.parametrize("beta_true", [0.8123, 0.6871])
+def test_beta_fitted_on_the_delivered_flow_with_flight_spill(tmp_path, scenario, beta_true):
+    """Flight-spill scenario (the default): β is fitted on the delivered flow f(M_head), M* and δ held.
+
+    β off the scan grid (steps of 0.025), either side of the scenario's 0.749. Measured (seed 21):
+    0.8123 → 0.81191 [0.81143, 0.81240], 0.6871 → 0.68724 [0.68683, 0.68765] (3 % white noise
+    on the belt scale); f 0.2989, f1 0.498 (true 0.3, 0.5).
+    """
+    from scraperflow.calibrate.synth import SynthSettings, synthesize
+
+    assert scenario.coal.transport_model.value == "flight_spill"
+    frame, truth = synthesize(scenario, SynthSettings(passes=2, delivered=True), np.random.default_rng(21),
+                              theta_true=[0.3, 0.5, 0.2], beta_true=beta_true)
+    assert truth["beta"] == beta_true and "xi" not in truth
+    frame.to_csv(tmp_path / "b.csv", index=False)
+    r = calibrate(read_log(tmp_path / "b.csv"), scenario, rng=np.random.default_rng(0), n_boot=100)
+    beta = r.parameter("beta")
+    assert beta.key == "coal.surcharge_speed_ratio" and beta.prior == pytest.approx(0.749)
+    assert beta.identifiable and beta.ci_low <= beta_true <= beta.ci_high
+    assert beta.value == pytest.approx(beta_true, rel=0.01)
+    with pytest.raises(KeyError):
+        r.parameter("xi")
+    # the power fit ran on the load history at the fitted β: θ recovered
+    assert r.parameter("f").value == pytest.approx(0.3, rel=0.01)  # at the prior β instead: 0.2938
+    assert r.parameter("f1").value == pytest.approx(0.5, rel=0.01)
+    # the calibrated scenario: β written, ξ untouched (flight spill refuses ξ ≠ 1), M* and δ as they were
+    coal = r.scenario.coal
+    assert coal.transport_model.value == "flight_spill" and coal.surcharge_speed_ratio == pytest.approx(beta.value)
+    assert coal.coal_velocity_ratio == 1.0
+    assert coal.flight_held_load_kg_per_m == scenario.coal.flight_held_load_kg_per_m
+    assert coal.spill_transition_kg_per_m == scenario.coal.spill_transition_kg_per_m
+    held = r.transport["held"]
+    assert r.transport["fitted"] and held["coal.flight_held_load_kg_per_m"] == 0.0
+    assert held["coal.spill_transition_kg_per_m"] == pytest.approx(382.8, abs=0.05)
+    assert "held at the scenario's values" in r.transport["description"]
+
+
+def test_the_log_generator_refuses_the_other_models_ratio(scenario):
+    from scraperflow.calibrate.synth import SynthSettings, synthesize
+    from scraperflow.errors import UnsupportedSettingError
+
+    with pytest.raises(UnsupportedSettingError, match="xi_true"):
+        synthesize(scenario, SynthSettings(passes=1), np.random.default_rng(0), xi_true=0.9)
+    with pytest.raises(UnsupportedSettingError, match="beta_true"):
+        synthesize(short_face(transport_model="constant_ratio"), SynthSettings(passes=1), np.random.default_rng(0),
+                   beta_true=0.9)
 
 
 def test_shipped_example_log_recovers_its_known_parameters():
-    """examples/logs/shuttle_2passes.csv: written by --synthesize (seed 11) with f 0.32, f1 0.52, λ 0.45."""
+    """examples/logs/shuttle_2passes.csv: written by --synthesize (seed 11) with f 0.32, f1 0.52, λ 0.45 on the
+    default (flight-spill, β 0.749) case study; calibrated with that scenario."""
     from pathlib import Path
 
     from scraperflow.scenario import load_scenario

@@ -21,8 +21,9 @@ crosses a band end, the integrands are polynomials of degree ≤ 3 in τ (degree
 levels): composite Simpson on those events is exact, except for the cap crossing inside a sloped
 band (smooth, C¹; its error is far below 10⁻⁴ of the energy).
 
-Only the constant-ratio transport without loss is represented here; flight spill, loss,
-pulsation, the plate lateral height and the unstable scheme are refused by name.
+Only the constant-ratio transport without loss is represented here (a nonlinear flight-spill
+closure runs on the coarse grid of :mod:`scraperflow.coalflow.grid_cycle`); loss, pulsation, the
+plate lateral height and the unstable scheme are refused by name.
 """
 
 from __future__ import annotations
@@ -44,31 +45,36 @@ from scraperflow.params import CutParams, LateralHeightMode, MechParams, Transpo
 
 
 def check_cycle_supported(cut: CutParams, p: MechParams) -> None:
-    """Refuse, by name, what the closed-form cycle evaluator cannot honour.
+    """Refuse, by name, what the fast cycle evaluator cannot honour.
+
+    The constant ratio runs in closed form (this module); ``coal.transport_model =
+    "flight_spill"`` is let through: a linear closure is the constant ratio ξ = β, a nonlinear one
+    runs on the coarse grid of :mod:`scraperflow.coalflow.grid_cycle` (MODEL §3.5 fallback).
 
     Raises
     ------
     UnsupportedSettingError
-        ``coal.transport_model = "flight_spill"``, ``coal.loss_coefficient_per_m > 0``,
-        ``resistance.lateral_height_mode = "plate"``, and whatever
-        :func:`scraperflow.coalflow.events.check_supported` refuses (pulsation, scheme).
+        ``coal.loss_coefficient_per_m > 0``, ``resistance.lateral_height_mode = "plate"``,
+        ``shearer.pulsation`` and ``numerics.scheme = "paper_ftfs"`` (as
+        :func:`scraperflow.coalflow.events.check_supported` refuses them), for either transport model.
     """
-    if cut.transport_model is TransportModel.FLIGHT_SPILL:  # its own message first (events' names events_spill)
-        raise UnsupportedSettingError(
-            "coal.transport_model",
-            "the closed-form cycle evaluator carries the load over at a constant coal/chain speed ratio only; "
-            "flight_spill is not available on this path: set coal.transport_model = \"constant_ratio\" or use the "
-            "dynamic cycle (scraperflow cycle)")
-    check_supported(cut)
+    if cut.transport_model is TransportModel.FLIGHT_SPILL:
+        # the events' own check refuses a nonlinear closure (it names events_spill); the cycle has its grid
+        # fallback, so only pulsation and the scheme are checked there
+        from dataclasses import replace
+
+        check_supported(replace(cut, transport_model=TransportModel.CONSTANT_RATIO, flight_spill=None))
+    else:
+        check_supported(cut)
     if cut.loss_per_m > 0:
         raise UnsupportedSettingError(
             "coal.loss_coefficient_per_m",
-            f"[1/m]: the closed-form cycle evaluator has no loss along the conveyor (got {cut.loss_per_m:g}); set it "
-            "to 0 or use the dynamic cycle (scraperflow cycle)")
+            f"[1/m]: the fast cycle evaluator (closed form, and the coarse grid for flight spill) has no loss along "
+            f"the conveyor (got {cut.loss_per_m:g}); set it to 0 or use the dynamic cycle (scraperflow cycle)")
     if p.lateral_height_mode is LateralHeightMode.PLATE:
         raise UnsupportedSettingError(
             "resistance.lateral_height_mode",
-            "the closed-form cycle evaluator integrates h(M)² of the bed height; \"plate\" (h = h_plate where "
+            "the fast cycle evaluator integrates h(M)² of the bed height; \"plate\" (h = h_plate where "
             "M > 0) needs the loading-zone spread of the support and is not available on this path: use \"bed\" "
             "or the dynamic cycle")
 

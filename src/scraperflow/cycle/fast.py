@@ -31,8 +31,10 @@ from scraperflow.coalflow.events_cycle import (
     piece_solution,
 )
 from scraperflow.coalflow.grid import Grid
+from scraperflow.coalflow.grid_cycle import GRID_DX_M, GridLoad, grid_piece
+from scraperflow.coalflow.history import steady_load_behind_shearer_kg_per_m
 from scraperflow.cycle.stages import Stage, StageKind
-from scraperflow.params import CutParams, MechParams
+from scraperflow.params import CutParams, MechParams, TransportModel
 from scraperflow.passmodel import (
     Constraints,
     assemble_direction,
@@ -178,9 +180,25 @@ def _pieces(stage: Stage, sp: StageSpeeds, n: int):
     return out
 
 
+def _spill_on_grid(c: CutParams) -> bool:
+    """Whether the cycle runs on the coarse grid: a nonlinear flight-spill closure (§3.5 fallback)."""
+    return c.transport_model is TransportModel.FLIGHT_SPILL and not c.flight_spill.is_linear
+
+
+def _as_constant_ratio(c: CutParams) -> CutParams:
+    """A linear flight-spill closure (β = 1, or M* = δ = 0) as the constant ratio ξ = β it is (V20)."""
+    from dataclasses import replace
+
+    if c.transport_model is TransportModel.FLIGHT_SPILL and c.flight_spill.is_linear:
+        return replace(c, transport_model=TransportModel.CONSTANT_RATIO,
+                       coal_velocity_ratio=c.flight_spill.surcharge_speed_ratio, flight_spill=None)
+    return c
+
+
 def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: list[StageSpeeds], *,
-                    warmup: bool = True, initial: Bands | None = None) -> CycleSummary:
-    """Evaluate a cycle for n candidates with the closed-form piece solution.
+                    warmup: bool = True, initial: Bands | GridLoad | None = None,
+                    grid_dx_m: float | None = None) -> CycleSummary:
+    """Evaluate a cycle for n candidates with the closed-form piece solution (flight spill: the coarse grid).
 
     Parameters
     ----------
@@ -196,8 +214,12 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
         repeats to 10⁻⁹ (a cycle that ends empty is periodic at once; one repetition suffices
         whenever the conveyor runs empty, or flushes its start load, within the cycle).
         False: start from ``initial`` (default empty).
-    initial : Bands, optional
-        Start load when ``warmup`` is False.
+    initial : Bands or GridLoad, optional
+        Start load when ``warmup`` is False (a :class:`~scraperflow.coalflow.grid_cycle.GridLoad`
+        with a nonlinear flight-spill closure, else :class:`Bands`).
+    grid_dx_m : float, optional
+        Cell width of the coarse grid of a nonlinear flight-spill closure [m] (default
+        :data:`~scraperflow.coalflow.grid_cycle.GRID_DX_M`, 1 m); refused for the closed form.
 
     Returns
     -------
@@ -207,15 +229,34 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
     ------
     UnsupportedSettingError
         For the settings :func:`~scraperflow.coalflow.events_cycle.check_cycle_supported` refuses.
+
+    Notes
+    -----
+    Providers, chosen by the transport model: the constant ratio (and a linear flight-spill
+    closure, which is the constant ratio ξ = β) by the closed form
+    :func:`~scraperflow.coalflow.events_cycle.piece_solution`; a nonlinear flight-spill closure by
+    the finite volumes on the coarse grid, :func:`~scraperflow.coalflow.grid_cycle.grid_piece`
+    (MODEL §3.5 "Fast evaluator"). Cutting with the chain is infeasible where the slowest coal
+    speed (ξ v_j, resp. β v_j) does not exceed v_q.
     """
     check_cycle_supported(c, p)
+    c = _as_constant_ratio(c)
+    on_grid = _spill_on_grid(c)
+    if grid_dx_m is not None and not on_grid:
+        raise ValueError("grid_dx_m [m] sets the coarse grid of the flight-spill fallback; the closed form "
+                         f"(coal.transport_model = {c.transport_model.value!r}, linear) has no grid")
+    gdx = GRID_DX_M if grid_dx_m is None else float(grid_dx_m)
+    if initial is not None and not isinstance(initial, GridLoad if on_grid else Bands):
+        raise TypeError(f"initial must be a {'GridLoad' if on_grid else 'Bands'} for coal.transport_model = "
+                        f"{c.transport_model.value!r}")
     if len(stages) != len(speeds) or not stages:
         raise ValueError("one StageSpeeds per stage is needed, and at least one stage")
     n = np.asarray(speeds[0].chain_speed_m_per_s).size
     dx = Grid.uniform(c.length_m, c.dx_m).dx_m
     per_m = c.web_depth_m * c.mining_height_m * c.density_kg_per_m3 * c.recovery_rate  # Q̄/v_q [kg/m]
     dirs = _last_direction(stages)
-    xi = c.coal_velocity_ratio
+    # the slowest coal speed ratio: ξ (constant ratio), β (flight spill)
+    xi = c.flight_spill.surcharge_speed_ratio if on_grid else c.coal_velocity_ratio
     sp_list = []
     bad = np.zeros(n, dtype=bool)
     for st, sp, sig in zip(stages, speeds, dirs):
@@ -253,10 +294,17 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
                        shift=np.full(n, -np.inf), cut=np.zeros(n), delivered=np.zeros(n), load=np.zeros(n),
                        duration=np.zeros(n))
             for t0, dur, x0, vj in _pieces(st, sp, n):
-                res = piece_solution(
-                    c, p, state, direction=sig, x_start_m=x0, haulage_speed_m_per_s=0.0 if idle else sp.haulage_speed_m_per_s,
-                    coal_speed_m_per_s=xi * vj, duration_s=dur, rate_per_speed_kg_per_m=per_m,
-                    web_knots=() if idle else st.web_knots, t0_s=t_now + t0, dx_m=dx, with_history=assemble)
+                if on_grid:
+                    res = grid_piece(
+                        c, p, state, direction=sig, x_start_m=x0,
+                        haulage_speed_m_per_s=0.0 if idle else sp.haulage_speed_m_per_s, chain_speed_m_per_s=vj,
+                        duration_s=dur, rate_per_speed_kg_per_m=per_m, web_knots=() if idle else st.web_knots,
+                        t0_s=t_now + t0, with_history=assemble, dx_m=gdx)
+                else:
+                    res = piece_solution(
+                        c, p, state, direction=sig, x_start_m=x0, haulage_speed_m_per_s=0.0 if idle else sp.haulage_speed_m_per_s,
+                        coal_speed_m_per_s=xi * vj, duration_s=dur, rate_per_speed_kg_per_m=per_m,
+                        web_knots=() if idle else st.web_knots, t0_s=t_now + t0, dx_m=dx, with_history=assemble)
                 state = res.end_state
                 # a zero-length step of a per-candidate schedule does not happen: it adds nothing to the peaks
                 # (as the one-candidate schedule, which drops it)
@@ -276,7 +324,7 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
             out.append(acc)
         return state, out
 
-    start = initial if initial is not None else Bands.empty(n)
+    start = initial if initial is not None else (GridLoad if on_grid else Bands).empty(n)
     end, accs = run(start, assemble=True)
     if warmup:
         # periodic state: repeat the cycle from the load it leaves until the stored mass repeats (the first
@@ -299,9 +347,13 @@ def _stage_totals(st: Stage, sp: StageSpeeds, sig: int, a: dict, c: CutParams, p
     knots = st.web_knots if not idle else ()
     omega_max = max((w for _, w in knots), default=0.0)
     rate = per_m * (np.zeros(n) if idle else sp.haulage_speed_m_per_s) * omega_max
-    v_c = c.coal_velocity_ratio * sp.min_chain_speed(n)
-    rel = v_c - sig * (0.0 if idle else sp.haulage_speed_m_per_s)
-    steady = np.where(rel > 0, rate / np.where(rel > 0, rel, 1.0), np.inf)
+    if _spill_on_grid(c):  # the root of f(q) − σ v_q q = Q̄ (§3.5)
+        steady = steady_load_behind_shearer_kg_per_m(c, rate, sp.min_chain_speed(n),
+                                                     0.0 if idle else sp.haulage_speed_m_per_s, sig)
+    else:
+        v_c = c.coal_velocity_ratio * sp.min_chain_speed(n)
+        rel = v_c - sig * (0.0 if idle else sp.haulage_speed_m_per_s)
+        steady = np.where(rel > 0, rate / np.where(rel > 0, rel, 1.0), np.inf)
     tension = dict(chain_count=p.chain_count, load_share_factor=p.chain_load_share_factor,
                    breaking_load_n=p.chain_breaking_load_n)
     drum_rate = rate * max(c.front_share, 1.0 - c.front_share)
@@ -319,7 +371,7 @@ def _stage_totals(st: Stage, sp: StageSpeeds, sig: int, a: dict, c: CutParams, p
                        steady_load_kg_per_m=steady, constraints=cons)
 
 
-def _cycle_totals(stages: list[StageTotals], start: Bands, end: Bands, c: CutParams, p: MechParams,
+def _cycle_totals(stages: list[StageTotals], start: Bands | GridLoad, end: Bands | GridLoad, c: CutParams, p: MechParams,
                   bad: np.ndarray) -> CycleSummary:
     """Sum the stages; the checks take the worst stage; infeasible rows blanked (g_cap = 10)."""
     def total(name):

@@ -190,7 +190,10 @@ def test_refuses_by_name(section, key, value):
         evaluate_cycle_batch(sc, "bidirectional", sp)
 
 
-def test_refuses_flight_spill():
+def test_linear_flight_spill_is_the_constant_ratio():
+    """Flight spill is let through (it used to be refused): a linear closure (M* = δ = 0, β = ξ) runs the
+    closed form with ξ = β and gives the constant-ratio cycle exactly; the nonlinear closure runs on the
+    coarse grid (tests/coalflow/test_grid_cycle.py)."""
     from dataclasses import replace
 
     from scraperflow.coalflow.transport import FlightSpill
@@ -198,10 +201,13 @@ def test_refuses_flight_spill():
 
     sc = case_study()
     c, p = _cp(sc)
-    c = replace(c, transport_model=TransportModel.FLIGHT_SPILL, flight_spill=FlightSpill.constant_ratio(1.0))
+    c9 = replace(c, coal_velocity_ratio=0.9)
+    cs = replace(c, transport_model=TransportModel.FLIGHT_SPILL, flight_spill=FlightSpill.constant_ratio(0.9))
     stages, _ = template("bidirectional", L, cycle_settings(sc))
-    with pytest.raises(UnsupportedSettingError, match="transport_model"):
-        evaluate_stages(c, p, stages[:1], [_speeds(0.1, 0.5, 0.7)])
+    a = evaluate_stages(c9, p, stages[:1], [_speeds(0.1, 0.5, 0.7)])
+    b = evaluate_stages(cs, p, stages[:1], [_speeds(0.1, 0.5, 0.7)])
+    for name in ("energy_j", "peak_electrical_power_w", "max_chain_tension_n", "peak_load_kg_per_m", "delivered_kg"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
 @pytest.mark.parametrize("cycle", ["bidirectional", "unidirectional"])

@@ -220,59 +220,70 @@ def grid_piece(cut: CutParams, p: MechParams, state: GridLoad, *, direction: int
     area, cap = p.bulk_density_kg_per_m3 * p.pan_inner_width_m, p.pan_height_m
     inv_area = 1.0 / area
 
+    # the stepping runs on the transposed load, cells × candidates, so that the shift, the cumulative sums and
+    # the reductions along the cells run over contiguous rows of candidates
     # history: nodes at τ = 0 and every step end; bend index per node (cells whose centre lies below x_b0)
     tau_end = np.vstack([np.zeros((1, n)), tau0 + length])  # (S+1, n)
     if with_history:
         x_nodes = np.clip(x_start[None, :] + sig_vq[None, :] * tau_end, 0.0, L)
         b_lo, b_hi = rz.bend_section_m(x_nodes, direction=direction, snake_length_m=p.snake_length_m, length_m=L)
         below = np.searchsorted(grid.centres_m, b_lo.ravel(), side="left").reshape(b_lo.shape)
-        flat_below = below + (np.arange(n) * (N + 1))[None, :]
         m_all, h_all, m_bel, h_bel, head = (np.empty((S + 1, n)) for _ in range(5))
-        cm = np.zeros((n, N + 1))
-        ch = np.zeros((n, N + 1))
-        h = np.empty((n, N))
+        h = np.empty((N, n))
+        cell_no = np.arange(N)[:, None]
+        mask = np.less(cell_no, below[0][None, :])  # cells below x_b0, kept up to date as the bend moves
+        cur = below[0].copy()
 
         def record(k, mm):
+            bk = below[k]
+            d = bk - cur
+            if np.any(d):
+                if np.all(np.abs(d) <= 1):  # the bend moves by at most one cell per step: flip those cells
+                    up, dn = np.nonzero(d > 0)[0], np.nonzero(d < 0)[0]
+                    mask[cur[up], up] = True
+                    mask[bk[dn], dn] = False
+                else:
+                    np.less(cell_no, bk[None, :], out=mask)
+                cur[:] = bk
             np.multiply(mm, inv_area, out=h)
             np.minimum(h, cap, out=h)
             np.multiply(h, h, out=h)
-            np.cumsum(mm, axis=1, out=cm[:, 1:])
-            np.cumsum(h, axis=1, out=ch[:, 1:])
-            m_all[k] = cm[:, N]
-            h_all[k] = ch[:, N]
-            m_bel[k] = cm.ravel().take(flat_below[k])
-            h_bel[k] = ch.ravel().take(flat_below[k])
-            head[k] = mm[:, N - 1]
+            np.sum(mm, axis=0, out=m_all[k])
+            np.sum(h, axis=0, out=h_all[k])
+            m_bel[k] = np.einsum("ij,ij->j", mm, mask)
+            h_bel[k] = np.einsum("ij,ij->j", h, mask)
+            head[k] = mm[N - 1]
     else:
         def record(k, mm):
             pass
 
-    record(0, m)
-    peak = m.max(axis=1)
     cut_kg = np.zeros(n)
     delivered = np.zeros(n)
-    # the state lives in the first N columns of a padded buffer; deposits beyond the head land in the pad
-    pad_cols = int(np.ceil((cut.zone_width_m + 2.0 * dx + float(np.max(v_q * np.max(length, axis=0, initial=0.0)))
-                            ) / dx)) + 8 if moving else 0
-    lp = pad_cols  # left pad: the deposit cells before the tail (zero weight) stay distinct
-    buf = np.zeros((n, lp + N + pad_cols))
-    buf[:, lp:lp + N] = m
+    # the state lives in rows lp … lp+N−1 of a padded buffer; deposits beyond the head land in the pad below
+    pad = int(np.ceil((cut.zone_width_m + 2.0 * dx + float(np.max(v_q * np.max(length, axis=0, initial=0.0)))
+                       ) / dx)) + 8 if moving else 0
+    lp = pad  # pad above the tail: the deposit cells before the tail (zero weight) stay distinct
+    buf = np.zeros((lp + N + pad, n))
+    buf[lp:lp + N] = m.T
     new = np.zeros_like(buf)
     cells = slice(lp, lp + N)
-    y = np.empty((n, N))
-    z = np.empty((n, N))
-    phi = np.empty((n, N))
-    row_idx = np.arange(n)[:, None]
+    M = buf[cells]
+    record(0, M)
+    peak = M.max(axis=0)
+    y = np.empty((N, n))
+    z = np.empty((N, n))
+    phi = np.empty((N, n))
+    col_idx = np.arange(n)[:, None]
+    all_full = np.all(courant == 1.0, axis=1)
     dep = None
     for s0 in range(0, S, _DEPOSIT_BLOCK_STEPS):
         s1 = min(S, s0 + _DEPOSIT_BLOCK_STEPS)
         if moving:
             dep = _block_deposits(cut, direction, x_start, sig_vq, v_j, half, drums, web_knots, rate_per_speed_kg_per_m,
-                                  tau0[s0:s1], length[s0:s1], full[s0:s1], dx, L, lp, lp + N + pad_cols)
+                                  tau0[s0:s1], length[s0:s1], full[s0:s1], dx, L, lp, lp + N + pad)
             for _, _, mass in dep:
                 cut_kg += mass.sum(axis=0)
         for s in range(s0, s1):
-            M = buf[:, cells]
             # G(M) and φ = M − (1 − β) G
             np.subtract(M, ms, out=y)
             np.maximum(y, 0.0, out=y)
@@ -287,23 +298,24 @@ def grid_piece(cut: CutParams, p: MechParams, state: GridLoad, *, direction: int
             phi *= -c1
             phi += M
             # flux C φ through the right edge of each cell; new = M − F_i + F_{i−1}
-            np.multiply(phi, courant[s][:, None], out=phi)
-            out_new = new[:, cells]
+            if not all_full[s]:
+                phi *= courant[s][None, :]
+            out_new = new[cells]
             np.subtract(M, phi, out=out_new)
-            out_new[:, 1:] += phi[:, :-1]
-            delivered += phi[:, N - 1] * dx
+            out_new[1:] += phi[:-1]
+            delivered += phi[N - 1] * dx
             if dep is not None:
                 b = s - s0
                 for idx, w, mass in dep:
-                    new[row_idx, idx[b]] += w[b]
-                beyond = new[:, lp + N:]
-                delivered += beyond.sum(axis=1) * dx
+                    new[idx[b], col_idx] += w[b]
+                beyond = new[lp + N:]
+                delivered += beyond.sum(axis=0) * dx
                 beyond[:] = 0.0
             buf, new = new, buf
-            M = buf[:, cells]
-            np.maximum(peak, M.max(axis=1), out=peak)
+            M = buf[cells]
+            np.maximum(peak, M.max(axis=0), out=peak)
             record(s + 1, M)
-    end = np.maximum(buf[:, cells], 0.0)  # round-off of the deposits can leave −1e-17 (as the dynamic cycle)
+    end = np.maximum(M.T, 0.0)  # round-off of the deposits can leave −1e-17 (as the dynamic cycle)
     end_state = GridLoad(end, dx, n)
     if not with_history:
         return PieceResult(None, end_state, cut_kg, delivered, peak)

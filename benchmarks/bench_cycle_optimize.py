@@ -13,8 +13,13 @@ waiting for a core). The hypervolume is that of the feasible final population in
 normalised by the ARSBX run's initial population (ideal and nadir of its feasible members,
 reference 1.1 in every normalised objective; moocore), applied to both algorithms.
 
+``--transport flight_spill`` sets ``coal.transport_model = "flight_spill"`` on the case study (the §3.5
+derived closure: β 0.80, M* = ρ_b b_p h_f − δ/2, δ = ρ_b b_p² tan θ_s/2); the cycle evaluator then runs
+the coarse-grid fallback (scraperflow.coalflow.grid_cycle) instead of the closed form. ``--algorithms``
+picks which of the two algorithms run (default both).
+
 Run: ``PYTHONPATH=src .venv/bin/python benchmarks/bench_cycle_optimize.py [--seeds 3] [--cycle bidirectional]
-[--mode per_stage|constant|breakpoints]``
+[--mode per_stage|constant|breakpoints] [--transport constant_ratio|flight_spill] [--algorithms arsbx,nsga2]``
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ import numpy as np
 
 from scraperflow.optimize.cycle_run import optimize_cycle
 from scraperflow.optimize.decision import NoFeasibleFrontError
-from scraperflow.scenario import case_study
+from scraperflow.scenario import case_study, scenario_from_dict
 
 
 def main() -> None:
@@ -38,12 +43,22 @@ def main() -> None:
     ap.add_argument("--gens", type=int, default=200)
     ap.add_argument("--cycle", default="bidirectional", choices=["bidirectional", "unidirectional"])
     ap.add_argument("--mode", default="per_stage", choices=["per_stage", "constant", "breakpoints"])
+    ap.add_argument("--transport", default="constant_ratio", choices=["constant_ratio", "flight_spill"],
+                    help="coal.transport_model of the case study (flight_spill: the coarse-grid fallback)")
+    ap.add_argument("--algorithms", default="arsbx,nsga2", help="comma-separated subset of arsbx,nsga2")
     args = ap.parse_args()
+    algorithms = tuple(a.strip() for a in args.algorithms.split(",") if a.strip())
+    if not algorithms or any(a not in ("arsbx", "nsga2") for a in algorithms):
+        ap.error("--algorithms: a comma-separated subset of arsbx,nsga2")
     sc = case_study()
+    if args.transport != sc.coal.transport_model.value:
+        data = sc.model_dump()
+        data["coal"]["transport_model"] = args.transport
+        sc = scenario_from_dict(data)
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}; "
-          f"{args.cycle} cycle, {args.mode} speeds; N = {args.pop}, G = {args.gens} "
-          f"(maxFE = {args.pop * (args.gens + 1)})\n")
-    for a in ("arsbx", "nsga2"):  # warm-up: imports, first calls (a tiny run may well find nothing feasible)
+          f"{args.cycle} cycle, {args.mode} speeds, transport {sc.coal.transport_model.value}; N = {args.pop}, "
+          f"G = {args.gens} (maxFE = {args.pop * (args.gens + 1)})\n")
+    for a in algorithms:  # warm-up: imports, first calls (a tiny run may well find nothing feasible)
         try:
             optimize_cycle(sc, args.cycle, mode=args.mode, algorithm=a, population_size=8, generations=2, seed=0)
         except NoFeasibleFrontError:
@@ -51,15 +66,15 @@ def main() -> None:
     print("| seed | algorithm | variables | loop wall [s] | loop CPU [s] | evaluations | final HV (arsbx norm.) "
           "| best kWh/t (feasible) | front |")
     print("|---|---|---|---|---|---|---|---|---|")
-    rows = {"arsbx": [], "nsga2": []}
+    rows = {a: [] for a in algorithms}
     for seed in range(args.seeds):
         runs = {}
-        for a in ("arsbx", "nsga2"):
+        for a in algorithms:
             c0 = time.process_time()
             r = optimize_cycle(sc, args.cycle, mode=args.mode, algorithm=a, population_size=args.pop,
                                generations=args.gens, seed=seed)
             runs[a] = (r, time.process_time() - c0)
-        norm = runs["arsbx"][0].hv_normalisation
+        norm = runs[algorithms[0]][0].hv_normalisation
         for a, (r, cpu) in runs.items():
             f, cv = r.front.f, r.front.cv
             hv = norm.hypervolume(f, cv)
@@ -71,6 +86,9 @@ def main() -> None:
     for a, v in rows.items():
         v = np.array(v)
         print(f"| {a} | {np.median(v[:, 0]):.2f} | {np.median(v[:, 1]):.2f} | {np.median(v[:, 2]):.5f} |")
+    print(f"\nload average {os.getloadavg()[0]:.2f} at the end")
+    if len(algorithms) < 2:
+        return
     hv_ratio = np.array([b[2] / a[2] for a, b in zip(rows["arsbx"], rows["nsga2"])])
     print(f"\nnsga2/arsbx hypervolume ratio: median {np.median(hv_ratio):.4f} (per seed {hv_ratio.min():.4f}–"
           f"{hv_ratio.max():.4f}); goal: loop ≤ 10 s")

@@ -14,8 +14,11 @@ and its end load is the start load of the measured cycle. The cycle is therefore
 coal cut equals the coal delivered plus the change of the stored load (zero when periodic).
 
 Piecewise-constant chain speeds are exact (straight characteristics within a piece); a ramp is
-a sequence of short constant pieces. Refused by name: loss (``coal.loss_coefficient_per_m``),
-flight spill (``coal.transport_model``), the plate lateral height, pulsation, the paper scheme.
+a sequence of short constant pieces. Flight spill (``coal.transport_model = "flight_spill"``, §3.5):
+a linear closure is the constant ratio ξ = β (the same closed form); a nonlinear one runs the MODEL
+§3.5 fallback, the finite volumes on a coarse grid (Δx = 1 m, C = 1) for all candidates in lock-step
+(:mod:`scraperflow.coalflow.grid_cycle`), with the same warm-up, carry-over and assembly. Refused by
+name: loss (``coal.loss_coefficient_per_m``), the plate lateral height, pulsation, the paper scheme.
 """
 
 from __future__ import annotations

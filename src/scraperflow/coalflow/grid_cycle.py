@@ -218,7 +218,8 @@ def grid_piece(cut: CutParams, p: MechParams, state: GridLoad, *, direction: int
     ms, dl, c1 = clo.flight_held_load_kg_per_m, clo.spill_transition_kg_per_m, 1.0 - clo.surcharge_speed_ratio
     inv_2d = 0.5 / dl if dl > 0 else 0.0
     area, cap = p.bulk_density_kg_per_m3 * p.pan_inner_width_m, p.pan_height_m
-    inv_area = 1.0 / area
+    m_cap = area * cap  # the load at which the bed reaches the wall height [kg/m]
+    h2_scale = 1.0 / (area * area)
 
     # the stepping runs on the transposed load, cells × candidates, so that the shift, the cumulative sums and
     # the reductions along the cells run over contiguous rows of candidates
@@ -245,8 +246,7 @@ def grid_piece(cut: CutParams, p: MechParams, state: GridLoad, *, direction: int
                 else:
                     np.less(cell_no, bk[None, :], out=mask)
                 cur[:] = bk
-            np.multiply(mm, inv_area, out=h)
-            np.minimum(h, cap, out=h)
+            np.minimum(mm, m_cap, out=h)  # h = min(M, ρ_b b_p h_cap)/(ρ_b b_p); the 1/(ρ_b b_p)² at the end
             np.multiply(h, h, out=h)
             np.sum(mm, axis=0, out=m_all[k])
             np.sum(h, axis=0, out=h_all[k])
@@ -269,7 +269,7 @@ def grid_piece(cut: CutParams, p: MechParams, state: GridLoad, *, direction: int
     cells = slice(lp, lp + N)
     M = buf[cells]
     record(0, M)
-    peak = M.max(axis=0)
+    peak_cells = M.copy()  # the running maximum of every cell; its maximum over the cells at the end
     y = np.empty((N, n))
     z = np.empty((N, n))
     phi = np.empty((N, n))
@@ -313,8 +313,9 @@ def grid_piece(cut: CutParams, p: MechParams, state: GridLoad, *, direction: int
                 beyond[:] = 0.0
             buf, new = new, buf
             M = buf[cells]
-            np.maximum(peak, M.max(axis=0), out=peak)
+            np.maximum(peak_cells, M, out=peak_cells)
             record(s + 1, M)
+    peak = peak_cells.max(axis=0)
     end = np.maximum(M.T, 0.0)  # round-off of the deposits can leave −1e-17 (as the dynamic cycle)
     end_state = GridLoad(end, dx, n)
     if not with_history:
@@ -326,7 +327,8 @@ def grid_piece(cut: CutParams, p: MechParams, state: GridLoad, *, direction: int
         return np.ascontiguousarray(a.T) * scale
 
     hd = col(head)
-    loads = LoadIntegrals(col(m_all, dx), col(h_all, dx), col(m_bel, dx), col(h_bel, dx), hd, lateral_height_m(p, hd))
+    loads = LoadIntegrals(col(m_all, dx), col(h_all, dx * h2_scale), col(m_bel, dx), col(h_bel, dx * h2_scale), hd,
+                          lateral_height_m(p, hd))
     hist = LoadHistory(direction=direction, t_s=tt, weights_s=trapezoid_weights_s(tt), shearer_position_m=col(x_nodes),
                        bend_lo_m=col(b_lo), bend_hi_m=col(b_hi), loads=loads, end_time_s=t0 + T)
     return PieceResult(hist, end_state, cut_kg, delivered, peak)

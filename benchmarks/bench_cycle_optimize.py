@@ -13,9 +13,9 @@ waiting for a core). The hypervolume is that of the feasible final population in
 normalised by the ARSBX run's initial population (ideal and nadir of its feasible members,
 reference 1.1 in every normalised objective; moocore), applied to both algorithms.
 
-``--transport flight_spill`` sets ``coal.transport_model = "flight_spill"`` on the case study (the §3.5
-derived closure: β 0.80, M* = ρ_b b_p h_f − δ/2, δ = ρ_b b_p² tan θ_s/2); the cycle evaluator then runs
-the coarse-grid fallback (scraperflow.coalflow.grid_cycle) instead of the closed form. ``--algorithms``
+``--transport`` sets ``coal.transport_model`` of the case study (``case_study(transport)``; default the
+scenario's own): with ``flight_spill`` (its DEM-calibrated closure) the cycle evaluator runs the
+coarse-grid fallback (scraperflow.coalflow.grid_cycle) instead of the closed form. ``--algorithms``
 picks which of the two algorithms run (default both).
 
 Run: ``PYTHONPATH=src .venv/bin/python benchmarks/bench_cycle_optimize.py [--seeds 3] [--cycle bidirectional]
@@ -33,7 +33,7 @@ import numpy as np
 
 from scraperflow.optimize.cycle_run import optimize_cycle
 from scraperflow.optimize.decision import NoFeasibleFrontError
-from scraperflow.scenario import case_study, scenario_from_dict
+from scraperflow.scenario import case_study
 
 
 def main() -> None:
@@ -43,18 +43,15 @@ def main() -> None:
     ap.add_argument("--gens", type=int, default=200)
     ap.add_argument("--cycle", default="bidirectional", choices=["bidirectional", "unidirectional"])
     ap.add_argument("--mode", default="per_stage", choices=["per_stage", "constant", "breakpoints"])
-    ap.add_argument("--transport", default="constant_ratio", choices=["constant_ratio", "flight_spill"],
-                    help="coal.transport_model of the case study (flight_spill: the coarse-grid fallback)")
+    ap.add_argument("--transport", default=None, choices=["constant_ratio", "flight_spill"],
+                    help="coal.transport_model of the case study (default: the scenario's; flight_spill: the "
+                         "coarse-grid fallback)")
     ap.add_argument("--algorithms", default="arsbx,nsga2", help="comma-separated subset of arsbx,nsga2")
     args = ap.parse_args()
     algorithms = tuple(a.strip() for a in args.algorithms.split(",") if a.strip())
     if not algorithms or any(a not in ("arsbx", "nsga2") for a in algorithms):
         ap.error("--algorithms: a comma-separated subset of arsbx,nsga2")
-    sc = case_study()
-    if args.transport != sc.coal.transport_model.value:
-        data = sc.model_dump()
-        data["coal"]["transport_model"] = args.transport
-        sc = scenario_from_dict(data)
+    sc = case_study(args.transport)
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}; "
           f"{args.cycle} cycle, {args.mode} speeds, transport {sc.coal.transport_model.value}; N = {args.pop}, "
           f"G = {args.gens} (maxFE = {args.pop * (args.gens + 1)})\n")

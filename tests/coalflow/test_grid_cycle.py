@@ -3,8 +3,9 @@
 The reference is the dynamic cycle (:func:`scraperflow.cycle.dynamic.run_cycle`: finite volumes at the
 scenario's Δx = 0.25 m, one candidate, the solver's own flight-spill steps), started from the load its
 own warm-up cycle left, as the fast evaluator's periodic start. Closures: the DEM-calibrated values
-(β 0.75, M* 0, δ 340 kg/m, set in CutParams: δ exceeds the scenario's field limit) and the §3.5
-derived defaults of the scenario (β 0.80, M* 46.6, δ 172.9 kg/m).
+(β 0.75, M* 0, δ 340 kg/m, set in CutParams) and the geometric closure with flights that carry coal
+unspilled (β 0.80, M* 46.6, δ 172.9 kg/m: the former §3.5 derived defaults, M* + δ/2 = ρ_b b_p h_f,
+δ = ρ_b b_p² tan θ_s/2); the scenario's own default (β 0.749, M* 0, δ 382.8 kg/m) in the single-pass test.
 
 Measured (coarse grid, Δx_c = 1 m, against the dynamic cycle; 2 closures × 2 cycles × 3 schedules):
 energy and kWh/t −3.1e-5 … −5.5e-5, production ≤ 3e-13, peak load ≤ 5.0e-4, peak power ≤ 1.3e-3
@@ -35,7 +36,7 @@ from scraperflow.fast import evaluate_batch
 from scraperflow.params import TransportModel
 from scraperflow.scenario import case_study, scenario_from_dict
 
-SC = case_study()
+SC = case_study("flight_spill")
 P = mech_params(SC)
 SETTINGS = fb.cycle_settings(SC)
 A_MAX = SC.cycle.chain_acceleration_m_per_s2
@@ -55,7 +56,8 @@ def _closure(name: str):
     if name == "calibrated":
         return replace(cut_params(SC), transport_model=TransportModel.FLIGHT_SPILL,
                        flight_spill=FlightSpill(0.75, 0.0, 340.0))
-    return cut_params(_flight_spill_scenario())  # the §3.5 derived defaults
+    return cut_params(_flight_spill_scenario(surcharge_speed_ratio=0.80, flight_held_load_kg_per_m=46.557,
+                                             spill_transition_kg_per_m=172.886))  # M* > 0: the geometric closure
 
 
 def _speeds(mode: str, vq=(5.0 / 60,)):
@@ -111,9 +113,9 @@ def _check_against_dynamic(closure, cycle, mode):
         assert abs(got / ref[name] - 1.0) <= tol, f"{name}: {got:.9g} against {ref[name]:.9g}"
 
 
-FAST_CASES = [("calibrated", "bidirectional", "per_stage"), ("derived", "unidirectional", "constant"),
+FAST_CASES = [("calibrated", "bidirectional", "per_stage"), ("geometric", "unidirectional", "constant"),
               ("calibrated", "unidirectional", "load_following")]
-ALL_CASES = [(a, b, m) for a in ("calibrated", "derived") for b in ("bidirectional", "unidirectional")
+ALL_CASES = [(a, b, m) for a in ("calibrated", "geometric") for b in ("bidirectional", "unidirectional")
              for m in ("constant", "per_stage", "load_following")]
 
 
@@ -170,7 +172,7 @@ def test_batch_equals_one_candidate_at_a_time():
     """Lock-step with per-candidate Δt and durations, finished rows masked: each row is its own evaluation."""
     n = 4
     sp = _random_speeds(n, 5)
-    c = _closure("derived")
+    c = _closure("geometric")
     batch = _fast(c, "unidirectional", "per_stage", sp=sp)
     for i in range(n):
         one = fb.TypeSpeeds(*(np.asarray(getattr(sp, k))[i:i + 1] for k in (
@@ -191,9 +193,7 @@ def test_one_stage_cycle_equals_single_pass(direction):
     from scraperflow import cutting
     from scraperflow.coalflow.dynamic import dynamic_pass
 
-    d = SC.model_dump()
-    d["coal"].update(transport_model="flight_spill", surcharge_speed_ratio=0.75, flight_held_load_kg_per_m=0.0,
-                     spill_transition_kg_per_m=300.0)
+    d = SC.model_dump()  # the scenario's own flight-spill closure
     d["shearer"]["direction"] = direction
     sc = scenario_from_dict(d)
     c, p = cut_params(sc), mech_params(sc)
@@ -222,7 +222,7 @@ def test_one_stage_cycle_equals_single_pass(direction):
 
 def test_no_spill_is_the_exact_shift():
     """Below M* nothing spills: a C = 1 step is one cell of chain travel, the load arrives unchanged."""
-    c = replace(_closure("derived"))
+    c = _closure("geometric")
     grid = coarse_grid(c)
     n, N = 2, grid.n_cells
     m0 = np.zeros((n, N))
@@ -268,7 +268,7 @@ def test_refused_and_checked_by_name():
     with pytest.raises(UnsupportedSettingError, match="shearer.pulsation"):
         evaluate_stages(replace(c, pulsation=True), P, stages, sps)
     with pytest.raises(ValueError, match="grid_dx_m"):
-        evaluate_stages(cut_params(SC), P, stages, sps, grid_dx_m=1.0)
+        evaluate_stages(cut_params(case_study("constant_ratio")), P, stages, sps, grid_dx_m=1.0)
     with pytest.raises(TypeError, match="GridLoad"):
         evaluate_stages(c, P, stages, sps, warmup=False, initial=Bands.empty(1))
     assert GRID_DX_M == 1.0 and coarse_grid(c).n_cells == 340

@@ -31,9 +31,16 @@ the flight-spill flux f(M) = v_j [M − (1 − β) G(M)] is nonlinear and concav
   the snake-bend start x_b0, the head cell's load and height, the trapezoid rule on the step ends
   (as the dynamic provider, :class:`scraperflow.coalflow.dynamic._StreamingAssembly`).
 
-Accuracy and cost: see docs (the coarse grid against the dynamic cycle at the scenario's Δx,
-tests/coalflow/test_grid_cycle.py). The mass balance (cut = delivered + change of the stored load)
-holds to round-off.
+The grid is the fallback's own (Δx_c, C = 1): ``numerics.grid_dx_m`` and ``numerics.cfl_number``,
+settings of the dynamic model, are not read here (as the closed form does not read them); at the
+scenario's Δx (``dx_m``) the provider takes the dynamic cycle's own steps and reproduces it.
+
+Accuracy against the dynamic cycle at Δx = 0.25 m (tests/coalflow/test_grid_cycle.py; 2 closures ×
+bidirectional/unidirectional × constant/per-stage/load-following, periodic start): cycle energy and
+kWh/t −3e-5 … −6e-5, production ≤ 3e-13, peak load ≤ 5e-4, peak power ≤ 1.3e-3, maximum tension
+≤ 2e-5. The mass balance (cut = delivered + change of the stored load) holds to round-off (≤ 3e-14).
+Cost: a bidirectional cycle ≈ 0.5 s CPU for one candidate, ≈ 19 s for 100 in lock-step (the batch
+takes as many steps as its slowest candidate).
 """
 
 from __future__ import annotations

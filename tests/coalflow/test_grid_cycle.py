@@ -17,7 +17,7 @@ sampled on the coarse steps).
 from __future__ import annotations
 
 from dataclasses import replace
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -42,8 +42,8 @@ SETTINGS = fb.cycle_settings(SC)
 A_MAX = SC.cycle.chain_acceleration_m_per_s2
 
 #: Tolerances of the coarse grid against the dynamic cycle, relative (measured maxima in the module docstring).
-TOL = dict(energy_j=2e-4, specific_energy_kwh_per_t=2e-4, production_t_per_h=1e-9, peak_load_kg_per_m=2e-3,
-           peak_power_w=3e-3, max_chain_tension_n=3e-3)
+TOL = {"energy_j": 2e-4, "specific_energy_kwh_per_t": 2e-4, "production_t_per_h": 1e-9, "peak_load_kg_per_m": 2e-3,
+       "peak_power_w": 3e-3, "max_chain_tension_n": 3e-3}
 
 
 def _flight_spill_scenario(**coal):
@@ -80,7 +80,7 @@ def _fast(c, cycle: str, mode: str, sp=None, **kw):
     return evaluate_stages(c, P, stages, fb.stage_speeds(roles, sp, stages, A_MAX, steps), **kw)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _dynamic(closure: str, cycle: str, mode: str, warm: bool = True):
     """The dynamic cycle of candidate 0, from the load its warm-up cycle left (``warm``) or from empty."""
     c = _closure(closure)
@@ -99,10 +99,11 @@ def _dynamic_totals(run):
     e = sum(s.energy_j for s in run.stages)
     cut = sum(s.coal_cut_kg for s in run.stages)
     t = run.stages[-1].t1_s
-    return dict(energy_j=e, specific_energy_kwh_per_t=e / 3.6e6 / (cut / 1000.0), production_t_per_h=cut / 1000 / (t / 3600),
-                peak_load_kg_per_m=max(s.peak_load_kg_per_m for s in run.stages),
-                peak_power_w=P.energy_factor * max(s.peak_electrical_power_w for s in run.stages),
-                max_chain_tension_n=max(s.max_chain_tension_n for s in run.stages))
+    return {"energy_j": e, "specific_energy_kwh_per_t": e / 3.6e6 / (cut / 1000.0),
+            "production_t_per_h": cut / 1000 / (t / 3600),
+            "peak_load_kg_per_m": max(s.peak_load_kg_per_m for s in run.stages),
+            "peak_power_w": P.energy_factor * max(s.peak_electrical_power_w for s in run.stages),
+            "max_chain_tension_n": max(s.max_chain_tension_n for s in run.stages)}
 
 
 def _check_against_dynamic(closure, cycle, mode):

@@ -26,7 +26,8 @@ stage, g_pow, g_ten). Each row is evaluated by the closed form (scraperflow.cycl
 checked on the dynamic cycle (finite volumes, warm-up to the periodic state): the table prints both
 energies. kWh per shift: 8 h of cycles at the row's production (periodic state).
 
-Run: ``PYTHONPATH=src .venv/bin/python scripts/cycle_comparison.py [--pop 100 --gens 200 --seed 0] [--out FILE.md]``
+Run: ``PYTHONPATH=src .venv/bin/python scripts/cycle_comparison.py [--pop 100 --gens 200 --seed 0]
+[--transport flight_spill|constant_ratio] [--out FILE.md]``
 """
 
 from __future__ import annotations
@@ -109,10 +110,14 @@ def main() -> None:
     ap.add_argument("--lf-pop", type=int, default=None, help="population of the load-following run (default --pop)")
     ap.add_argument("--lf-gens", type=int, default=None, help="generations of the load-following run (default --gens)")
     ap.add_argument("--out", type=Path, default=None, help="also write the markdown table here")
+    ap.add_argument("--transport", choices=["flight_spill", "constant_ratio"], default=None,
+                    help="coal.transport_model (default: the scenario's, flight spill; its cycles run on the "
+                         "coarse-grid fallback, about 120x slower than the constant-ratio closed form)")
     args = ap.parse_args()
     lf_pop, lf_gens = args.lf_pop or args.pop, args.lf_gens or args.gens
     t0 = time.perf_counter()
-    sc = case_study()
+    sc = case_study(args.transport)
+    print(f"transport: {sc.coal.transport_model.value}; N = {args.pop}, G = {args.gens}, seed {args.seed}")
     c = cut_params(sc)
     goal = production_goal_t_per_h(sc, CYCLE)
     base, roles = template(CYCLE, c.length_m, cycle_settings(sc))

@@ -93,10 +93,12 @@ def test_single_pass_production_min_is_h5():
 
 def test_cli_optimize_cycle_end_to_end(tmp_path):
     out = tmp_path / "o"
-    r = CliRunner().invoke(main, ["optimize", "--cycle", "bidirectional", "--pop", "8", "--gens", "2", "--seed", "1",
+    # the default scenario: flight spill, on the coarse-grid fallback (seed 0 finds feasible cycles in 8 x 2)
+    r = CliRunner().invoke(main, ["optimize", "--cycle", "bidirectional", "--pop", "8", "--gens", "2", "--seed", "0",
                                   "--out", str(out)])
     assert r.exit_code == 0, r.output
     doc = json.loads((out / RUN_JSON).read_text(encoding="utf-8"))
+    assert doc["scenario"]["coal"]["transport_model"] == "flight_spill"
     assert doc["settings"]["cycle"] == "bidirectional" and len(doc["settings"]["variables"]) == 6
     assert doc["settings"]["production_goal_source"] == "scenario speeds"
     assert doc["settings"]["bound_tolerance_relative"] == BOUND_TOLERANCE

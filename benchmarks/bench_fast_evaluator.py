@@ -1,9 +1,11 @@
 """Benchmark: the fast evaluator for one speed triple, 100 (one generation) and 20 000 at once.
 
 Goal (foundation issue, P4): ≤ 0.5 s for 20 000 triples on the case-study face, for either
-transport model: constant ratio (:mod:`scraperflow.coalflow.events`) and flight spill
-(:mod:`scraperflow.coalflow.events_spill`, MODEL §3.5; closure β = 0.8, M* = 83 kg/m,
-δ = 100 kg/m, i.e. M_e = 133 kg/m).
+transport model: constant ratio (:mod:`scraperflow.coalflow.events`, ξ = 1) and flight spill
+(:mod:`scraperflow.coalflow.events_spill`, MODEL §3.5) with the physical default (the DEM
+calibration: β = 0.749, M* = 0, δ = 382.8 kg/m on the case study) and with an onset that starts
+at a held load (β = 0.8, M* = 83 kg/m, δ = 100 kg/m, M_e = 133 kg/m; the closure benchmarked before
+0.2).
 
 Run:  python benchmarks/bench_fast_evaluator.py [--repeat 5]
 
@@ -44,13 +46,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
-    s = case_study()
+    s = case_study()  # the physical default: the DEM-calibrated flight spill
     c, p = cut_params(s), mech_params(s)
     models = {
-        "constant_ratio": c,
-        "flight_spill": dataclasses.replace(c, transport_model=TransportModel.FLIGHT_SPILL,
-                                            flight_spill=FlightSpill(0.8, 83.0, 100.0)),
+        "constant_ratio": cut_params(case_study("constant_ratio")),
+        "flight_spill": c,
+        "flight_spill (M* 83, δ 100)": dataclasses.replace(c, transport_model=TransportModel.FLIGHT_SPILL,
+                                                           flight_spill=FlightSpill(0.8, 83.0, 100.0)),
     }
+    assert c.transport_model is TransportModel.FLIGHT_SPILL
     rng = np.random.default_rng(0)
     v = rng.uniform([2, 30, 30], [7, 100, 50], size=(20000, 3)) / 60.0
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")

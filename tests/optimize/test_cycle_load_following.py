@@ -163,7 +163,9 @@ def test_small_optimisation_meets_the_production_goal():
 
 def test_cli_load_following_end_to_end(tmp_path):
     out = tmp_path / "o"
-    r = CliRunner().invoke(main, ["optimize", "--cycle", "bidirectional", "--cycle-speeds", "load-following",
+    scen = tmp_path / "cr.toml"  # the constant-ratio closed form keeps this CLI test fast (flight spill: test_cycle_optimize)
+    scen.write_text('[coal]\ntransport_model = "constant_ratio"\n')
+    r = CliRunner().invoke(main, ["optimize", str(scen), "--cycle", "bidirectional", "--cycle-speeds", "load-following",
                                   "--pop", "16", "--gens", "5", "--seed", "1", "--out", str(out)])
     assert r.exit_code == 0, r.output
     doc = json.loads((out / RUN_JSON).read_text(encoding="utf-8"))

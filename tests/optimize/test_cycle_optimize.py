@@ -203,8 +203,10 @@ def test_breakpoint_fraction_on_a_bound_is_reported():
 
 def test_cli_optimize_cycle_breakpoints_end_to_end(tmp_path):
     out = tmp_path / "o"
-    r = CliRunner().invoke(main, ["optimize", "--cycle", "bidirectional", "--cycle-speeds", "breakpoints", "--pop", "8",
-                                  "--gens", "2", "--seed", "1", "--out", str(out)])
+    scen = tmp_path / "cr.toml"  # the constant-ratio closed form keeps this CLI test fast (flight spill: the test above)
+    scen.write_text('[coal]\ntransport_model = "constant_ratio"\n')
+    r = CliRunner().invoke(main, ["optimize", str(scen), "--cycle", "bidirectional", "--cycle-speeds", "breakpoints",
+                                  "--pop", "8", "--gens", "2", "--seed", "1", "--out", str(out)])
     assert r.exit_code == 0, r.output
     doc = json.loads((out / RUN_JSON).read_text(encoding="utf-8"))
     assert doc["settings"]["cycle_speeds"] == "breakpoints"

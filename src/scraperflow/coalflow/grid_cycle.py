@@ -53,6 +53,7 @@ from scraperflow.coalflow.deposit import deposit_weights
 from scraperflow.coalflow.events_cycle import PieceResult
 from scraperflow.coalflow.grid import Grid
 from scraperflow.coalflow.history import LoadHistory, trapezoid_weights_s
+from scraperflow.coalflow.solver import _Spill
 from scraperflow.mechanics import resistance as rz
 from scraperflow.mechanics.tension import LoadIntegrals, lateral_height_m
 from scraperflow.params import CutParams, MechParams, TransportModel
@@ -221,9 +222,6 @@ def grid_piece(cut: CutParams, p: MechParams, state: GridLoad, *, direction: int
     half = 0.5 * cut.drum_spacing_m
     drums = ((+1, cut.front_share), (-1, 1.0 - cut.front_share)) if moving else ()
 
-    # closure constants (the solver's _Spill: G = z²/(2δ) + y − z, y = max(M − M*, 0), z = min(y, δ))
-    ms, dl, c1 = clo.flight_held_load_kg_per_m, clo.spill_transition_kg_per_m, 1.0 - clo.surcharge_speed_ratio
-    inv_2d = 0.5 / dl if dl > 0 else 0.0
     area, cap = p.bulk_density_kg_per_m3 * p.pan_inner_width_m, p.pan_height_m
     m_cap = area * cap  # the load at which the bed reaches the wall height [kg/m]
     h2_scale = 1.0 / (area * area)
@@ -277,8 +275,7 @@ def grid_piece(cut: CutParams, p: MechParams, state: GridLoad, *, direction: int
     M = buf[cells]
     record(0, M)
     peak_cells = M.copy()  # the running maximum of every cell; its maximum over the cells at the end
-    y = np.empty((N, n))
-    z = np.empty((N, n))
+    spill = _Spill(clo, (N, n))  # the solver's G(M), with its work arrays (cells × candidates)
     phi = np.empty((N, n))
     col_idx = np.arange(n)[:, None]
     all_full = np.all(courant == 1.0, axis=1)
@@ -292,17 +289,8 @@ def grid_piece(cut: CutParams, p: MechParams, state: GridLoad, *, direction: int
                 cut_kg += mass.sum(axis=0)
         for s in range(s0, s1):
             # G(M) and φ = M − (1 − β) G
-            np.subtract(M, ms, out=y)
-            np.maximum(y, 0.0, out=y)
-            if dl > 0:
-                np.minimum(y, dl, out=z)
-                np.multiply(z, z, out=phi)
-                phi *= inv_2d
-                phi += y
-                phi -= z
-            else:
-                phi[:] = y
-            phi *= -c1
+            spill(M, phi)
+            phi *= -spill.c1
             phi += M
             # flux C φ through the right edge of each cell; new = M − F_i + F_{i−1}
             if not all_full[s]:

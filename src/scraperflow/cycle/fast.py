@@ -23,7 +23,7 @@ name: loss (``coal.loss_coefficient_per_m``), the plate lateral height, pulsatio
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -190,8 +190,6 @@ def _spill_on_grid(c: CutParams) -> bool:
 
 def _as_constant_ratio(c: CutParams) -> CutParams:
     """A linear flight-spill closure (β = 1, or M* = δ = 0) as the constant ratio ξ = β it is (V20)."""
-    from dataclasses import replace
-
     if c.transport_model is TransportModel.FLIGHT_SPILL and c.flight_spill.is_linear:
         return replace(c, transport_model=TransportModel.CONSTANT_RATIO,
                        coal_velocity_ratio=c.flight_spill.surcharge_speed_ratio, flight_spill=None)
@@ -350,13 +348,9 @@ def _stage_totals(st: Stage, sp: StageSpeeds, sig: int, a: dict, c: CutParams, p
     knots = st.web_knots if not idle else ()
     omega_max = max((w for _, w in knots), default=0.0)
     rate = per_m * (np.zeros(n) if idle else sp.haulage_speed_m_per_s) * omega_max
-    if _spill_on_grid(c):  # the root of f(q) − σ v_q q = Q̄ (§3.5)
-        steady = steady_load_behind_shearer_kg_per_m(c, rate, sp.min_chain_speed(n),
-                                                     0.0 if idle else sp.haulage_speed_m_per_s, sig)
-    else:
-        v_c = c.coal_velocity_ratio * sp.min_chain_speed(n)
-        rel = v_c - sig * (0.0 if idle else sp.haulage_speed_m_per_s)
-        steady = np.where(rel > 0, rate / np.where(rel > 0, rel, 1.0), np.inf)
+    # Q̄/(ξ v_j − σ v_q) with the constant ratio, the root of f(q) − σ v_q q = Q̄ with flight spill (§3.3c, §3.5)
+    steady = steady_load_behind_shearer_kg_per_m(c, rate, sp.min_chain_speed(n),
+                                                 0.0 if idle else sp.haulage_speed_m_per_s, sig)
     tension = dict(chain_count=p.chain_count, load_share_factor=p.chain_load_share_factor,
                    breaking_load_n=p.chain_breaking_load_n)
     drum_rate = rate * max(c.front_share, 1.0 - c.front_share)

@@ -371,8 +371,8 @@ def calibrate_spill(train: list[DemRun], *, plateaus_kg_per_m: dict[str, float] 
     for r, q in with_q:
         c = r.case
         xi_p = (c.feed_rate_kg_per_s / q + c.direction * c.haulage_speed_m_per_s) / c.chain_speed_m_per_s
-        xi_fit = float(1.0 - (1.0 - closure.surcharge_speed_ratio) * closure.spill(q) / q)
-        xi_other = float(1.0 - (1.0 - other[0].surcharge_speed_ratio) * other[0].spill(q) / q)
+        xi_fit = float(closure.coal_speed(q, 1.0))  # ξ(q) = f(q)/(v_j q)
+        xi_other = float(other[0].coal_speed(q, 1.0))
         check[str(r.folder)] = {"plateau_kg_per_m": q, "xi_plateau": xi_p, "xi_fit": xi_fit,
                                 "difference": xi_fit - xi_p, "xi_alternative_fit": xi_other}
     onset = closure.flight_held_load_kg_per_m + closure.spill_transition_kg_per_m

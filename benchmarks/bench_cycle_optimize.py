@@ -4,7 +4,7 @@ Case: the case-study face, ``optimize --cycle bidirectional`` (6 variables: cut 
 n, cut v_j, snake v_j, cleanup v_j; ``--mode breakpoints``: 8, with the cut v_j after the breakpoint
 and the breakpoint fraction; production ≥ the cycle production at the scenario's own
 speeds; h6 + g_cap + g_pow + g_ten), N = 100, G = 200 (maxFE = 20 100), evaluated by the
-closed-form cycle evaluator (scraperflow.cycle.fast). ``--cycle unidirectional`` has 7.
+cycle evaluator (scraperflow.cycle.fast, front tracking for every closure). ``--cycle unidirectional`` has 7.
 
 For each seed both algorithms run on the same problem and budget. The loop time is
 ``CycleOptimizationResult.elapsed_s`` (evaluations plus the algorithm's own work, no output
@@ -14,8 +14,7 @@ normalised by the ARSBX run's initial population (ideal and nadir of its feasibl
 reference 1.1 in every normalised objective; moocore), applied to both algorithms.
 
 ``--transport`` sets ``coal.transport_model`` of the case study (``case_study(transport)``; default the
-scenario's own): with ``flight_spill`` (its DEM-calibrated closure) the cycle evaluator runs the
-coarse-grid fallback (scraperflow.coalflow.grid_cycle) instead of the closed form. ``--algorithms``
+scenario's own, the DEM-calibrated flight spill). ``--algorithms``
 picks which of the two algorithms run (default both).
 
 Run: ``PYTHONPATH=src .venv/bin/python benchmarks/bench_cycle_optimize.py [--seeds 3] [--cycle bidirectional]

@@ -1,4 +1,4 @@
-"""Fast cycle evaluator (cycle/fast.py, coalflow/events_cycle.py) against the single pass and the finite volumes."""
+"""Fast cycle evaluator (cycle/fast.py, front tracking: coalflow/front_tracking.py) against the single pass and the finite volumes."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from scraperflow.adapter import cut_params, mech_params
-from scraperflow.coalflow.events_cycle import Bands
+from scraperflow.coalflow.front_tracking import FrontLoad
 from scraperflow.cycle.fast import StageSpeeds, evaluate_stages
 from scraperflow.cycle.fast_builtin import (
     TypeSpeeds,
@@ -44,7 +44,10 @@ FULL = ((0.0, 1.0), (L, 1.0))
 @pytest.mark.parametrize("direction", ["against", "with"])
 @pytest.mark.parametrize("spacing", [0.0, 12.0])
 def test_one_stage_cycle_equals_single_pass(direction, spacing):
-    """V23 (fast part): a one-stage cycle from empty is the single pass of evaluate_batch."""
+    """V23 (fast part): a one-stage cycle from empty is the single pass of evaluate_batch.
+
+    Front tracking lays each drum's coal at 2 point sub-sources of its zone, the pass closed form
+    spreads it over the zone: measured ≤ 6e-5 in energy, peak power and tension (constant ratio)."""
     sc = _scenario(shearer={"direction": direction, "drum_spacing_m": spacing})
     c, p = _cp(sc)
     rng = np.random.default_rng(3)
@@ -55,10 +58,9 @@ def test_one_stage_cycle_equals_single_pass(direction, spacing):
     st = [Stage("cut", StageKind.CUT, a, b, 0.1, 0.5, 0.5, FULL)]
     cyc = evaluate_stages(c, p, st, [_speeds(vq, nd, vj)], warmup=False)
     ref = evaluate_batch(sc, vq, vj, nd)
-    # both are the exact solution on their event nodes: equal to round-off
-    np.testing.assert_allclose(cyc.energy_j, ref.energy_j, rtol=1e-12)
-    np.testing.assert_allclose(cyc.peak_electrical_power_w, ref.peak_electrical_power_w, rtol=1e-9)
-    np.testing.assert_allclose(cyc.max_chain_tension_n, ref.max_chain_tension_n, rtol=1e-9)
+    np.testing.assert_allclose(cyc.energy_j, ref.energy_j, rtol=1.5e-4)
+    np.testing.assert_allclose(cyc.peak_electrical_power_w, ref.peak_electrical_power_w, rtol=1.5e-4)
+    np.testing.assert_allclose(cyc.max_chain_tension_n, ref.max_chain_tension_n, rtol=1.5e-4)
     np.testing.assert_allclose(cyc.coal_cut_kg, ref.coal_cut_kg, rtol=1e-12)
 
 
@@ -117,12 +119,12 @@ def test_mass_balance_over_a_cycle():
     """V23 (fast): cut + stored at the start = delivered + stored at the end, to round-off."""
     c, p = _cp(case_study("constant_ratio"))
     stages, speeds, _ = _path_case()
-    init = Bands(np.array([[20.0, 100.0]]), np.array([[60.0, 180.0]]), np.array([[300.0, 0.0]]),
-                 np.array([[100.0, 250.0]]))
+    init = FrontLoad(np.array([[20.0, 60.0, 100.0, 180.0]]), np.array([[0.0, 400.0, 0.0, 250.0, 0.0]]),
+                     np.array([4]), c.length_m)
     out = evaluate_stages(c, p, stages, speeds, warmup=False, initial=init)
     lhs = out.coal_cut_kg + out.stored_start_kg
     rhs = out.delivered_kg + out.stored_end_kg
-    assert out.stored_start_kg[0] == pytest.approx(0.5 * 400 * 40 + 0.5 * 250 * 80)
+    assert out.stored_start_kg[0] == pytest.approx(400 * 40 + 250 * 80)
     np.testing.assert_allclose(lhs, rhs, rtol=1e-12)
     assert out.stored_end_kg[0] > 1e4  # the case ends with coal on the conveyor
 
@@ -140,8 +142,9 @@ def test_periodic_start_is_the_cycle_end():
 
 
 def test_piecewise_constant_chain_speed_is_exact():
-    """Splitting a stage into chain-speed pieces of equal speed changes nothing (exact carry-over),
-    and a two-speed schedule lies between the two constant speeds."""
+    """Splitting a stage into chain-speed pieces of equal speed changes nothing (exact carry-over):
+    the load to round-off; the energy to the quadrature of the resistance between nodes (nodes at
+    every event and every 5 m of shearer travel, restarted at each piece: 2e-7 measured)."""
     c, p = _cp(case_study("constant_ratio"))
     st = [Stage("cut", StageKind.CUT, L, 0.0, 0.1, 0.5, 0.7, FULL)]
     T = L / 0.1
@@ -149,8 +152,10 @@ def test_piecewise_constant_chain_speed_is_exact():
     cuts = (0.0, 317.3, 1200.0, 2500.5, T)
     split = evaluate_stages(c, p, st, [_speeds(0.1, 0.5, 0.7, tuple((a, b, 0.7) for a, b in zip(cuts[:-1], cuts[1:])))],
                             warmup=False)
-    assert split.energy_j[0] == pytest.approx(one.energy_j[0], rel=1e-12)
+    assert split.energy_j[0] == pytest.approx(one.energy_j[0], rel=1e-6)
     assert split.stored_end_kg[0] == pytest.approx(one.stored_end_kg[0], rel=1e-12)
+    assert split.delivered_kg[0] == pytest.approx(one.delivered_kg[0], rel=1e-12)
+    assert split.peak_load_kg_per_m[0] == pytest.approx(one.peak_load_kg_per_m[0], rel=1e-12)
 
 
 def test_chain_speed_schedule_against_finite_volumes(reference):
@@ -248,7 +253,7 @@ def test_breakpoint_schedule_batch_equals_one_candidate_schedule(cycle):
     # 1e-9, not 1e-12: a piece switches to composite Simpson when any row has sloped levels, so rows of
     # differently split batches may be integrated by different (both exact-to-the-cap) rules; 4e-10 measured
     np.testing.assert_allclose(a.energy_j, b.energy_j, rtol=1e-9)
-    np.testing.assert_array_equal(a.peak_load_kg_per_m, b.peak_load_kg_per_m)
+    np.testing.assert_allclose(a.peak_load_kg_per_m, b.peak_load_kg_per_m, rtol=1e-14)
 
 
 def test_breakpoint_schedule_fast_against_dynamic_cycle():
@@ -270,3 +275,33 @@ def test_breakpoint_schedule_fast_against_dynamic_cycle():
     dyn = run_cycle(st, sch, c, p, None)
     e_dyn = sum(s.energy_j for s in dyn.stages)
     assert abs(float(fast.energy_j[0]) / e_dyn - 1.0) <= 1e-4
+
+
+def test_g_cap_is_the_peak_load_in_both_cycle_evaluators():
+    """One g_cap: the stage's peak load (max over x and t of M, carried coal included) over q_max, in the fast
+    cycle and in the dynamic cycle (``scraperflow cycle``). Pinned where carried-over coal lifts the peak above
+    the stage's steady load: the reversal after the cut still carries it; the snake back into the face
+    meets the load the cut left."""
+    from scraperflow.cycle import fast_builtin as fb
+    from scraperflow.cycle.dynamic import run_cycle
+
+    sc = case_study()
+    c, p = _cp(sc)
+    settings = fb.cycle_settings(sc)
+    sp = fb.TypeSpeeds.constant(np.array([6.0 / 60]), np.array([40.0 / 60]), np.array([35.0 / 60]), settings)
+    stages, roles = fb.template("bidirectional", c.length_m, settings)
+    fast = evaluate_stages(c, p, stages, fb.stage_speeds(roles, sp, stages))
+    q_max = p.trough_capacity_kg_per_m
+    lifted = [s for s in fast.stages if float(s.peak_load_kg_per_m[0]) > 1.05 * float(s.steady_load_kg_per_m[0])]
+    assert lifted, "no stage where carried-over coal lifts the peak above the steady load"
+    for s in fast.stages:
+        assert float(s.constraints.g_cap[0]) == pytest.approx(float(s.peak_load_kg_per_m[0]) / q_max - 1.0, rel=1e-12)
+    st = fb.stages_with_speeds(stages, roles, sp, 0)
+    sch = fb.chain_schedule(st, roles, sp, sc.cycle.chain_acceleration_m_per_s2, 0)
+    m0 = run_cycle(st, sch, c, p, None, assemble=False).final_kg_per_m
+    dyn = run_cycle(st, sch, c, p, m0)
+    for s_d in dyn.stages:
+        assert s_d.constraints.g_cap == pytest.approx(s_d.peak_load_kg_per_m / q_max - 1.0, rel=1e-12)
+    # the cycle's check (the worst stage, here the cut toward the head): the two evaluators agree
+    g_dyn = max(s.constraints.g_cap for s in dyn.stages)
+    assert float(fast.constraints.g_cap[0]) == pytest.approx(g_dyn, abs=2e-3)

@@ -20,6 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 
+#: Equal segments of φ_K over the spill onset [M*, M* + δ] (MODEL §3.6 accuracy: measured in
+#: tests/coalflow/test_front_tracking.py, the cycle energy within 1e-4 of the finite volumes).
+DEFAULT_ONSET_SEGMENTS = 16
+
+
 @dataclass(frozen=True)
 class FlightSpill:
     """The flight-spill closure (§3.5).
@@ -64,6 +69,38 @@ class FlightSpill:
         return self.flight_held_load_kg_per_m + 0.5 * self.spill_transition_kg_per_m
 
     # ----------------------------------------------------------------------------------------
+    def flux_shape(self, load_kg_per_m):
+        """φ(M) = f(M)/v_j = M − (1 − β) G(M) [kg/m], the flux per unit chain speed (§3.6)."""
+        m = np.asarray(load_kg_per_m, dtype=float)
+        return m - (1.0 - self.surcharge_speed_ratio) * self.spill(m)
+
+    def breakpoints(self, onset_segments: int = DEFAULT_ONSET_SEGMENTS) -> tuple[np.ndarray, np.ndarray, float]:
+        """Breakpoints of the piecewise-linear interpolant φ_K of φ that front tracking solves (§3.6).
+
+        Parameters
+        ----------
+        onset_segments : int
+            K, equal segments over the spill onset [M*, M* + δ] (φ is quadratic there; equal
+            spacing is the best placement for a constant second derivative, the L1 error of a
+            fan falls as K⁻²). Ignored when δ = 0.
+
+        Returns
+        -------
+        (m [kg/m], φ(m) [kg/m], slope beyond the last breakpoint [-])
+            m_0 = 0 < m_1 < … < m_K. φ_K is exact below M* (slope 1) and beyond M* + δ (slope β):
+            the constant ratio (M* = δ = 0) is one segment, exact.
+        """
+        if onset_segments < 1:
+            raise ValueError(f"onset_segments must be >= 1, got {onset_segments}")
+        ms, d = self.flight_held_load_kg_per_m, self.spill_transition_kg_per_m
+        pts = [0.0]
+        if ms > 0.0:
+            pts.append(ms)
+        if d > 0.0:
+            pts.extend(ms + d * np.arange(1, onset_segments + 1) / onset_segments)
+        m = np.array(pts, dtype=float)
+        return m, np.asarray(self.flux_shape(m), dtype=float), float(self.surcharge_speed_ratio)
+
     def spill(self, load_kg_per_m):
         """G(M) [kg/m], the surcharge that slides back (per unit (1 − β) v_j).
 

@@ -120,7 +120,8 @@ class StageResult:
     peak_load_kg_per_m : float
         Largest M over the stage's cells and steps (the dynamic load, carry-over included) [kg/m].
     steady_load_kg_per_m : float
-        Steady load behind the shearer at the stage's largest ω and smallest v_j (the g_cap input) [kg/m].
+        Steady load behind the shearer at the stage's largest ω and smallest v_j [kg/m] (reported; g_cap
+        uses the peak load, max over x and t of M in the stage, carried coal included).
     chain_speed_min_m_per_s, chain_speed_max_m_per_s : float
     max_drum_rate_kg_per_s, drum_capacity_kg_per_s : float
     constraints : Constraints
@@ -355,7 +356,8 @@ def run_cycle(stages: list[Stage], schedule: ChainSchedule, c: CutParams, p: Mec
         prev_end = a["end"]
         drum_cap = float(drum_capacity_kg_per_s(c, s.drum_speed_r_per_s))
         cons = Constraints(
-            g_cap=float(checks.g_capacity(a["steady"], p.trough_capacity_kg_per_m)),
+            # the peak load over the stage (carried coal included), as the fast cycle: one definition of g_cap
+            g_cap=float(checks.g_capacity(a["load"], p.trough_capacity_kg_per_m)),
             g_pow=float(checks.g_power(a["pk"], spare_power_coefficient=p.spare_power_coefficient,
                                        drive_count=p.drive_count, drive_rated_power_w=p.drive_rated_power_w))
             if assemble else math.nan,

@@ -1,24 +1,26 @@
-"""Fast cycle evaluator: a whole cut cycle in closed form for many candidates at once (MODEL §14).
+"""Fast cycle evaluator: a whole cut cycle for many candidates at once by front tracking (MODEL §3.6, §14).
 
 The stages of a cycle (:mod:`scraperflow.cycle.stages`), each split into pieces of constant chain
-speed, are solved one after the other by the closed-form piece solution of
-:mod:`scraperflow.coalflow.events_cycle`, the load of one piece being the initial load of the
-next. Every piece's :class:`~scraperflow.coalflow.history.LoadHistory` goes through the one
-pass assembly (:func:`scraperflow.passmodel.assemble_direction`) with the piece's v_j; the
-totals add up per stage and per cycle (energy, no-load energy, coal, kWh/t, production t/h,
-peaks) and every check of §6.4 is built per stage.
+speed, are solved one after the other by front tracking
+(:func:`scraperflow.coalflow.front_tracking.front_piece`, every transport closure: the constant
+ratio exactly, flight spill on its breakpoint interpolant), the load of one piece being the
+initial load of the next. Every piece's :class:`~scraperflow.coalflow.history.LoadHistory` goes
+through the one pass assembly (:func:`scraperflow.passmodel.assemble_direction`) with the
+piece's v_j; the totals add up per stage and per cycle (energy, no-load energy, coal, kWh/t,
+production t/h, peaks) and every check of §6.4 is built per stage.
 
 Periodic state: by default the measured cycle starts from the load that the previous identical
-cycle left on the conveyor: a warm-up cycle from empty is run first (state only, no assembly)
-and its end load is the start load of the measured cycle. The cycle is therefore balanced: the
-coal cut equals the coal delivered plus the change of the stored load (zero when periodic).
+cycle left on the conveyor: a warm-up cycle from empty is run first and its end load is the
+start load of the measured cycle. The cycle is therefore balanced: the coal cut equals the coal
+delivered plus the change of the stored load (zero when periodic).
 
-Piecewise-constant chain speeds are exact (straight characteristics within a piece); a ramp is
-a sequence of short constant pieces. Flight spill (``coal.transport_model = "flight_spill"``, §3.5):
-a linear closure is the constant ratio ξ = β (the same closed form); a nonlinear one runs the MODEL
-§3.5 fallback, the finite volumes on a coarse grid (Δx = 1 m, C = 1) for all candidates in lock-step
-(:mod:`scraperflow.coalflow.grid_cycle`), with the same warm-up, carry-over and assembly. Refused by
-name: loss (``coal.loss_coefficient_per_m``), the plate lateral height, pulsation, the paper scheme.
+Piecewise-constant chain speeds are exact (fronts stay straight in chain travel); a ramp is a
+sequence of short constant pieces. Refused by name (:func:`~scraperflow.coalflow.front_tracking.check_supported`):
+loss (``coal.loss_coefficient_per_m``), the plate lateral height, pulsation, the paper scheme.
+
+The trough check g_cap is the peak load over the stage, max over x and t of M (the same
+definition as the dynamic cycle and the single pass, :func:`scraperflow.checks.g_capacity`);
+the stage's steady load q is reported beside it.
 """
 
 from __future__ import annotations
@@ -28,13 +30,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from scraperflow import checks
-from scraperflow.coalflow.events_cycle import (
-    Bands,
-    check_cycle_supported,
-    piece_solution,
-)
-from scraperflow.coalflow.grid import Grid
-from scraperflow.coalflow.grid_cycle import GRID_DX_M, GridLoad, grid_piece
+from scraperflow.coalflow.front_tracking import FrontLoad, Tracking, check_supported, front_piece
 from scraperflow.coalflow.history import steady_load_behind_shearer_kg_per_m
 from scraperflow.cycle.stages import Stage, StageKind
 from scraperflow.params import CutParams, MechParams, TransportModel
@@ -183,23 +179,10 @@ def _pieces(stage: Stage, sp: StageSpeeds, n: int):
     return out
 
 
-def _spill_on_grid(c: CutParams) -> bool:
-    """Whether the cycle runs on the coarse grid: a nonlinear flight-spill closure (§3.5 fallback)."""
-    return c.transport_model is TransportModel.FLIGHT_SPILL and not c.flight_spill.is_linear
-
-
-def _as_constant_ratio(c: CutParams) -> CutParams:
-    """A linear flight-spill closure (β = 1, or M* = δ = 0) as the constant ratio ξ = β it is (V20)."""
-    if c.transport_model is TransportModel.FLIGHT_SPILL and c.flight_spill.is_linear:
-        return replace(c, transport_model=TransportModel.CONSTANT_RATIO,
-                       coal_velocity_ratio=c.flight_spill.surcharge_speed_ratio, flight_spill=None)
-    return c
-
-
 def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: list[StageSpeeds], *,
-                    warmup: bool = True, initial: Bands | GridLoad | None = None,
-                    grid_dx_m: float | None = None) -> CycleSummary:
-    """Evaluate a cycle for n candidates with the closed-form piece solution (flight spill: the coarse grid).
+                    warmup: bool = True, initial: FrontLoad | None = None,
+                    tracking: Tracking = Tracking()) -> CycleSummary:
+    """Evaluate a cycle for n candidates by front tracking.
 
     Parameters
     ----------
@@ -215,12 +198,10 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
         repeats to 10⁻⁹ (a cycle that ends empty is periodic at once; one repetition suffices
         whenever the conveyor runs empty, or flushes its start load, within the cycle).
         False: start from ``initial`` (default empty).
-    initial : Bands or GridLoad, optional
-        Start load when ``warmup`` is False (a :class:`~scraperflow.coalflow.grid_cycle.GridLoad`
-        with a nonlinear flight-spill closure, else :class:`Bands`).
-    grid_dx_m : float, optional
-        Cell width of the coarse grid of a nonlinear flight-spill closure [m] (default
-        :data:`~scraperflow.coalflow.grid_cycle.GRID_DX_M`, 1 m); refused for the closed form.
+    initial : FrontLoad, optional
+        Start load when ``warmup`` is False (default empty).
+    tracking : Tracking
+        Breakpoints of φ_K, sub-sources per drum, the ω step of front tracking.
 
     Returns
     -------
@@ -229,35 +210,25 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
     Raises
     ------
     UnsupportedSettingError
-        For the settings :func:`~scraperflow.coalflow.events_cycle.check_cycle_supported` refuses.
+        For the settings :func:`~scraperflow.coalflow.front_tracking.check_supported` refuses.
 
     Notes
     -----
-    Providers, chosen by the transport model: the constant ratio (and a linear flight-spill
-    closure, which is the constant ratio ξ = β) by the closed form
-    :func:`~scraperflow.coalflow.events_cycle.piece_solution`; a nonlinear flight-spill closure by
-    the finite volumes on the coarse grid, :func:`~scraperflow.coalflow.grid_cycle.grid_piece`
-    (MODEL §3.5 "Fast evaluator"). Cutting with the chain is infeasible where the slowest coal
-    speed (ξ v_j, resp. β v_j) does not exceed v_q.
+    One provider for every closure: :func:`~scraperflow.coalflow.front_tracking.front_piece`.
+    Cutting with the chain is infeasible where the slowest coal speed (ξ v_j, resp. β v_j) does
+    not exceed v_q.
     """
-    check_cycle_supported(c, p)
-    c = _as_constant_ratio(c)
-    on_grid = _spill_on_grid(c)
-    if grid_dx_m is not None and not on_grid:
-        raise ValueError("grid_dx_m [m] sets the coarse grid of the flight-spill fallback; the closed form "
-                         f"(coal.transport_model = {c.transport_model.value!r}, linear) has no grid")
-    gdx = GRID_DX_M if grid_dx_m is None else float(grid_dx_m)
-    if initial is not None and not isinstance(initial, GridLoad if on_grid else Bands):
-        raise TypeError(f"initial must be a {'GridLoad' if on_grid else 'Bands'} for coal.transport_model = "
-                        f"{c.transport_model.value!r}")
+    check_supported(c, p)
+    if initial is not None and not isinstance(initial, FrontLoad):
+        raise TypeError("initial must be a FrontLoad")
     if len(stages) != len(speeds) or not stages:
         raise ValueError("one StageSpeeds per stage is needed, and at least one stage")
     n = np.asarray(speeds[0].chain_speed_m_per_s).size
-    dx = Grid.uniform(c.length_m, c.dx_m).dx_m
     per_m = c.web_depth_m * c.mining_height_m * c.density_kg_per_m3 * c.recovery_rate  # Q̄/v_q [kg/m]
     dirs = _last_direction(stages)
     # the slowest coal speed ratio: ξ (constant ratio), β (flight spill)
-    xi = c.flight_spill.surcharge_speed_ratio if on_grid else c.coal_velocity_ratio
+    xi = (c.flight_spill.surcharge_speed_ratio if c.transport_model is TransportModel.FLIGHT_SPILL
+          else c.coal_velocity_ratio)
     sp_list = []
     bad = np.zeros(n, dtype=bool)
     for st, sp, sig in zip(stages, speeds, dirs):
@@ -286,7 +257,7 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
             safe.append(StageSpeeds(sp.haulage_speed_m_per_s, sp.drum_speed_r_per_s, vj, sp.chain_pieces, steps))
         sp_list = safe
 
-    def run(state: Bands, assemble: bool):
+    def run(state: FrontLoad, assemble: bool):
         t_now = np.zeros(n)
         out = []
         for st, sp, sig in zip(stages, sp_list, dirs):
@@ -295,17 +266,11 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
                        shift=np.full(n, -np.inf), cut=np.zeros(n), delivered=np.zeros(n), load=np.zeros(n),
                        duration=np.zeros(n))
             for t0, dur, x0, vj in _pieces(st, sp, n):
-                if on_grid:
-                    res = grid_piece(
-                        c, p, state, direction=sig, x_start_m=x0,
-                        haulage_speed_m_per_s=0.0 if idle else sp.haulage_speed_m_per_s, chain_speed_m_per_s=vj,
-                        duration_s=dur, rate_per_speed_kg_per_m=per_m, web_knots=() if idle else st.web_knots,
-                        t0_s=t_now + t0, with_history=assemble, dx_m=gdx)
-                else:
-                    res = piece_solution(
-                        c, p, state, direction=sig, x_start_m=x0, haulage_speed_m_per_s=0.0 if idle else sp.haulage_speed_m_per_s,
-                        coal_speed_m_per_s=xi * vj, duration_s=dur, rate_per_speed_kg_per_m=per_m,
-                        web_knots=() if idle else st.web_knots, t0_s=t_now + t0, dx_m=dx, with_history=assemble)
+                res = front_piece(
+                    c, p, state, direction=sig, x_start_m=x0,
+                    haulage_speed_m_per_s=0.0 if idle else sp.haulage_speed_m_per_s, chain_speed_m_per_s=vj,
+                    duration_s=dur, rate_per_speed_kg_per_m=per_m, web_knots=() if idle else st.web_knots,
+                    t0_s=t_now + t0, with_history=assemble, tracking=tracking)
                 state = res.end_state
                 # a zero-length step of a per-candidate schedule does not happen: it adds nothing to the peaks
                 # (as the one-candidate schedule, which drops it)
@@ -325,7 +290,7 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
             out.append(acc)
         return state, out
 
-    start = initial if initial is not None else (GridLoad if on_grid else Bands).empty(n)
+    start = initial if initial is not None else FrontLoad.empty(n, c.length_m)
     end, accs = run(start, assemble=True)
     if warmup:
         # periodic state: repeat the cycle from the load it leaves until the stored mass repeats (the first
@@ -368,7 +333,7 @@ def _stage_totals(st: Stage, sp: StageSpeeds, sig: int, a: dict, c: CutParams, p
                        steady_load_kg_per_m=steady, constraints=cons)
 
 
-def _cycle_totals(stages: list[StageTotals], start: Bands | GridLoad, end: Bands | GridLoad, c: CutParams, p: MechParams,
+def _cycle_totals(stages: list[StageTotals], start: FrontLoad, end: FrontLoad, c: CutParams, p: MechParams,
                   bad: np.ndarray) -> CycleSummary:
     """Sum the stages; the checks take the worst stage; infeasible rows blanked (g_cap = 10)."""
     def total(name):

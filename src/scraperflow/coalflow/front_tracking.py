@@ -1,0 +1,298 @@
+"""Front tracking: the fast load provider for every transport closure (MODEL §3.6).
+
+With f(M) = v_j φ(M) the balance law ∂M/∂t + ∂f(M)/∂x = q_s is autonomous in chain travel;
+with φ replaced by its piecewise-linear interpolant φ_K (the closure's own breakpoints,
+:meth:`~scraperflow.coalflow.transport.FlightSpill.breakpoints`) the load stays piecewise
+constant in x and every front moves on a straight line at its Rankine–Hugoniot speed (Dafermos
+1972; Holden & Risebro, *Front Tracking for Hyperbolic Conservation Laws*, 2nd ed. 2015, ch. 2):
+
+* the front of a load (M_l > M_r) is a fan of contacts, one per breakpoint between the states;
+  its tail, or a load meeting a heavier one (M_l < M_r), one shock;
+* two fronts that meet are replaced by the Riemann solution of their outer states;
+* each drum is n_s equal point sub-sources over its loading zone [x_d − w/2, x_d + w/2] ∩ [0, L]
+  (the zone clipped at the face ends, the drum parked there: MODEL §3.1), and across a source
+  moving at u, v_j φ(M_+) − u M_+ = v_j φ(M_−) − u M_− + Q_d/n_s;
+* the cut rate follows the web fraction ω(x_s) (a snake), held piecewise constant over steps
+  of at most Δω = ``d_omega_max`` with the exact mass of each step (ω linear in x_s, so the mean
+  over a step is ω at its midpoint): source-emitted states are kept exact, off the breakpoints.
+  The peak load takes the state a source emits at the largest rate of its step (the exact
+  solution's state right at the source then), so a ramp's peak is not cut by Δω/2.
+
+The constant ratio (K = 1) is exact, flight spill exact outside its onset; mass is conserved to
+round-off (fronts conserve it exactly). ∫M dx, ∫h² dx (h = min(M/(ρ_b b_p), h_cap)), their
+partial sums up to the snake-bend start x_b0, and the head load are recorded at every event:
+the integrals are linear in time between events and the head load constant, so the nodes carry
+them exactly (two nodes at the time a front leaves the head).
+
+Loss (k_d > 0) is not exact in front tracking (states decay between fronts) and is refused by
+name, as are the plate lateral height, the vane pulsation and the paper's scheme
+(:func:`check_supported`): the finite volumes honour every setting.
+
+The kernel is an event loop compiled with numba (:mod:`scraperflow.coalflow._ft_kernel`),
+candidates in parallel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scraperflow.coalflow import _ft_kernel as _k
+from scraperflow.coalflow.history import LoadHistory, simpson_nodes_and_weights, trapezoid_weights_s
+from scraperflow.coalflow.transport import DEFAULT_ONSET_SEGMENTS, FlightSpill
+from scraperflow.errors import InfeasibleSpeedError, UnsupportedSettingError
+from scraperflow.mechanics import resistance as rz
+from scraperflow.mechanics.tension import LoadIntegrals, lateral_height_m
+from scraperflow.params import CutParams, LateralHeightMode, MechParams, Scheme, TransportModel
+
+#: Point sub-sources per drum over its loading zone (1: the zone's centroid).
+DEFAULT_SUB_SOURCES = 2
+#: Largest change of the web fraction ω within one constant-rate step of a snake [-].
+DEFAULT_D_OMEGA = 0.05
+#: Largest shearer travel between two history nodes [m]: the load integrals are linear between
+#: events, the resistance also depends on the shearer and bend positions (the snake-bend tension).
+DEFAULT_NODE_DX_M = 5.0
+_WALLS = 1024
+_NODES = 4096
+
+
+def closure(cut: CutParams) -> FlightSpill:
+    """The transport closure of ``cut`` as one object: φ, φ′, breakpoints, steady load.
+
+    The constant ratio ξ is the flight-spill closure β = ξ, M* = δ = 0 (V20).
+    """
+    if cut.transport_model is TransportModel.FLIGHT_SPILL:
+        return cut.flight_spill
+    if cut.transport_model is TransportModel.CONSTANT_RATIO:
+        return FlightSpill.constant_ratio(cut.coal_velocity_ratio)
+    raise UnsupportedSettingError("coal.transport_model", f"front tracking has no closure for {cut.transport_model!r}")
+
+
+def check_supported(cut: CutParams, p: MechParams) -> None:
+    """Refuse, by name, the settings front tracking cannot honour (the finite volumes do)."""
+    if cut.loss_per_m > 0:
+        raise UnsupportedSettingError(
+            "coal.loss_coefficient_per_m", "front tracking is exact only without loss (states decay between fronts); "
+            "use the dynamic model (scraperflow simulate / cycle) or set it to 0")
+    if p.lateral_height_mode is not LateralHeightMode.BED:
+        raise UnsupportedSettingError("resistance.lateral_height_mode",
+                                      "front tracking integrates the bed height h(M); 'plate' needs the dynamic model")
+    if cut.pulsation:
+        raise UnsupportedSettingError("shearer.pulsation", "front tracking uses the mean cutting rate; the "
+                                      "pulsation needs the dynamic model")
+    if cut.scheme is not Scheme.UPWIND:
+        raise UnsupportedSettingError("numerics.scheme", "front tracking solves the conservation law itself; the "
+                                      "paper's scheme exists only on the dynamic model")
+
+
+@dataclass(frozen=True)
+class FrontLoad:
+    """Piecewise-constant load of n candidates: fronts and the states between them.
+
+    Attributes
+    ----------
+    positions_m : ndarray, shape (n, F)
+        Front positions [m], ascending within a row (the first ``count`` entries).
+    states_kg_per_m : ndarray, shape (n, F + 1)
+        M between fronts [kg/m]: entry 0 from the tail to front 0, entry ``count`` to the head.
+    count : ndarray of int, shape (n,)
+    length_m : float
+    """
+
+    positions_m: np.ndarray
+    states_kg_per_m: np.ndarray
+    count: np.ndarray
+    length_m: float
+
+    @property
+    def rows(self) -> int:
+        return int(self.count.size)
+
+    @classmethod
+    def empty(cls, n: int, length_m: float = np.nan) -> FrontLoad:
+        """An empty conveyor for n candidates."""
+        return cls(np.zeros((n, 1)), np.zeros((n, 2)), np.zeros(n, dtype=np.int64), float(length_m))
+
+    def mass_kg(self) -> np.ndarray:
+        """∫M dx of each row [kg]."""
+        n, f = self.positions_m.shape
+        idx = np.arange(f)[None, :]
+        live = idx < self.count[:, None]
+        right = np.where(live, self.positions_m, np.nan)
+        edges_l = np.concatenate([np.zeros((n, 1)), right], axis=1)  # (n, F+1) left edge of each region
+        edges_r = np.concatenate([right, np.full((n, 1), np.nan)], axis=1)
+        k = self.count
+        edges_r[np.arange(n), k] = self.length_m if np.isfinite(self.length_m) else 0.0
+        w = np.nan_to_num(edges_r - edges_l, nan=0.0)
+        w = np.where(np.arange(f + 1)[None, :] <= k[:, None], w, 0.0)
+        return np.sum(w * self.states_kg_per_m, axis=1)
+
+    def on_cells(self, centres_m: np.ndarray) -> np.ndarray:
+        """M at the given points [kg/m], shape (n, len(centres))."""
+        out = np.empty((self.rows, centres_m.size))
+        for r in range(self.rows):
+            k = int(self.count[r])
+            j = np.searchsorted(self.positions_m[r, :k], centres_m, side="right")
+            out[r] = self.states_kg_per_m[r, j]
+        return out
+
+
+@dataclass(frozen=True)
+class PieceResult:
+    """Front-tracking solution of one piece for n candidates.
+
+    Attributes
+    ----------
+    history : LoadHistory or None
+        Load integrals at the event nodes (None when only the state was asked for).
+    end_state : FrontLoad
+        The load at the end of the piece [kg/m].
+    cut_kg, delivered_kg : ndarray, shape (n,)
+        Coal loaded by the drums and coal that left at the head during the piece [kg].
+    peak_load_kg_per_m : ndarray, shape (n,)
+        max over x and τ of M(x, τ) during the piece (the initial load included) [kg/m].
+    """
+
+    history: LoadHistory | None
+    end_state: FrontLoad
+    cut_kg: np.ndarray
+    delivered_kg: np.ndarray
+    peak_load_kg_per_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class Tracking:
+    """Settings of front tracking: K onset segments of φ_K, sub-sources per drum, the ω step, the node spacing."""
+
+    onset_segments: int = DEFAULT_ONSET_SEGMENTS
+    sub_sources: int = DEFAULT_SUB_SOURCES
+    d_omega_max: float = DEFAULT_D_OMEGA
+    max_node_dx_m: float = DEFAULT_NODE_DX_M
+    simpson: bool = False
+
+
+def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: int, x_start_m, haulage_speed_m_per_s,
+                chain_speed_m_per_s, duration_s, rate_per_speed_kg_per_m, web_knots=(), t0_s=0.0,
+                with_history: bool = True, tracking: Tracking = Tracking()):
+    """Load of one piece with constant speeds for n candidates by front tracking, from ``state``.
+
+    Parameters
+    ----------
+    cut, p : CutParams, MechParams
+    state : FrontLoad
+        Load at the start of the piece (rows = candidates).
+    direction : int
+        σ = ±1: drum order and snake bend (the last direction of travel when idle).
+    x_start_m, haulage_speed_m_per_s, chain_speed_m_per_s, duration_s : array_like, shape (n,)
+        Shearer position at the start [m], v_q ≥ 0 (0 for all rows: idle) [m/s], v_j > 0 [m/s],
+        duration [s].
+    rate_per_speed_kg_per_m : float
+        Q̄/v_q = H_w B_h ρ c [kg/m].
+    web_knots : tuple of (x [m], ω [-])
+        ω(x_s), linear between knots (empty: no new coal).
+    t0_s : array_like
+        Start time of the piece [s] (the history's time origin).
+    with_history : bool
+        False: only the end state and the masses.
+    tracking : Tracking
+
+    Returns
+    -------
+    PieceResult
+
+    Raises
+    ------
+    InfeasibleSpeedError
+        No steady load behind a source (β v_j ≤ σ v_q: the load grows without bound).
+    """
+    check_supported(cut, p)
+    clo = closure(cut)
+    bm, bp, sl = clo.breakpoints(tracking.onset_segments)
+    n = state.rows
+    L = float(cut.length_m)
+    x0 = np.ascontiguousarray(np.broadcast_to(np.asarray(x_start_m, dtype=float), (n,)))
+    vq = np.ascontiguousarray(np.broadcast_to(np.asarray(haulage_speed_m_per_s, dtype=float), (n,)))
+    vj = np.ascontiguousarray(np.broadcast_to(np.asarray(chain_speed_m_per_s, dtype=float), (n,)))
+    T = np.ascontiguousarray(np.broadcast_to(np.asarray(duration_s, dtype=float), (n,)))
+    if not (np.all(np.isfinite(vj)) and np.all(vj > 0)):
+        raise InfeasibleSpeedError("chain_speed_m_per_min [m/min] must be finite and > 0")
+    idle = not bool(np.all(vq > 0))
+    if idle and np.any(vq > 0):
+        raise ValueError("a piece is idle (v_q = 0) for all candidates or for none")
+    moving = (not idle) and bool(web_knots) and any(w > 0 for _, w in web_knots)
+    k = sorted(web_knots)
+    web_x = np.array([a for a, _ in k], dtype=float)
+    web_w = np.array([b for _, b in k], dtype=float)
+    if cut.drum_spacing_m > 0:
+        shares = np.array([cut.front_share, 1.0 - cut.front_share])
+    else:
+        shares = np.array([1.0])
+    bend_offset = 0.0 if direction == -1 else -float(p.snake_length_m)
+    area, cap = p.bulk_density_kg_per_m3 * p.pan_inner_width_m, p.pan_height_m
+
+    f_in = state.positions_m.shape[1]
+    walls, nodes = _WALLS, _NODES
+    while True:
+        in_pos = np.zeros((n, max(f_in, 1)))
+        in_pos[:, :f_in] = state.positions_m
+        in_val = np.zeros((n, max(f_in, 1) + 1))
+        in_val[:, :f_in + 1] = state.states_kg_per_m
+        out_pos = np.empty((n, walls))
+        out_val = np.empty((n, walls + 1))
+        n_out = np.zeros(n, dtype=np.int64)
+        nt, nm, nh, nmb, nhb, nhead = (np.empty((n, nodes)) for _ in range(6))
+        n_nodes = np.zeros(n, dtype=np.int64)
+        cut_kg, delivered, peak = np.zeros(n), np.zeros(n), np.zeros(n)
+        status = np.zeros(n, dtype=np.int64)
+        _k.batch(bm, bp, sl, L, 0.5 * float(cut.drum_spacing_m), float(cut.zone_width_m), shares,
+                 int(tracking.sub_sources), int(direction), bend_offset, area, cap, float(rate_per_speed_kg_per_m),
+                 web_x, web_w, float(tracking.d_omega_max), float(tracking.max_node_dx_m), x0, vq, vj, T, moving,
+                 in_pos, in_val, state.count.astype(np.int64), out_pos, out_val, n_out, nt, nm, nh, nmb, nhb, nhead,
+                 n_nodes, cut_kg, delivered, peak, status, walls)
+        if np.any(status == _k.NO_ROOT):
+            raise InfeasibleSpeedError("no steady load behind the shearer: the slowest coal speed does not exceed the "
+                                       "haulage speed (cutting with the chain)")
+        if np.any(status == _k.FULL_WALLS):
+            walls *= 4
+            continue
+        if np.any(status == _k.FULL_NODES):
+            nodes *= 4
+            continue
+        break
+    f = max(int(n_out.max(initial=0)), 1)
+    live = np.arange(walls)[None, :] < n_out[:, None]
+    out_pos = np.where(live, out_pos, 0.0)
+    out_val = np.where(np.arange(walls + 1)[None, :] <= n_out[:, None], out_val, 0.0)
+    end = FrontLoad(np.ascontiguousarray(out_pos[:, :f]), np.ascontiguousarray(out_val[:, :f + 1]), n_out, L)
+    if not with_history:
+        return PieceResult(None, end, cut_kg, delivered, peak)
+    # pad every row to the longest with its last node (zero-length intervals weigh nothing)
+    kmax = int(n_nodes.max())
+    idx = np.minimum(np.arange(kmax)[None, :], (n_nodes - 1)[:, None])
+    take = lambda a: np.take_along_axis(a, idx, axis=1)  # noqa: E731
+    tau, m_all, h_all, m_b, h_b, head = (take(a) for a in (nt, nm, nh, nmb, nhb, nhead))
+    t0 = np.broadcast_to(np.asarray(t0_s, dtype=float), (n,))
+    if tracking.simpson:
+        # the integrals are linear and the head load constant between nodes: the midpoint values are exact
+        mids = [0.5 * (a[:, 1:] + a[:, :-1]) for a in (m_all, h_all, m_b, h_b)]
+        tt, w = simpson_nodes_and_weights(tau + t0[:, None])
+
+        def interleave(a, mid):
+            out = np.empty((n, 2 * a.shape[1] - 1))
+            out[:, 0::2] = a
+            out[:, 1::2] = mid
+            return out
+
+        m_all, h_all, m_b, h_b = (interleave(a, mm) for a, mm in zip((m_all, h_all, m_b, h_b), mids))
+        head = interleave(head, head[:, :-1])  # constant on (t_k, t_k+1): the value recorded after the events at t_k
+        tau = tt - t0[:, None]
+    else:
+        tt = tau + t0[:, None]
+        w = trapezoid_weights_s(tt)
+    x_nodes = np.clip(x0[:, None] + direction * vq[:, None] * tau, 0.0, L)
+    b_lo, b_hi = rz.bend_section_m(x_nodes, direction=direction, snake_length_m=p.snake_length_m, length_m=L)
+    loads = LoadIntegrals(m_all, h_all, m_b, h_b, head, lateral_height_m(p, head))
+    hist = LoadHistory(direction=direction, t_s=tt, weights_s=w, shearer_position_m=x_nodes, bend_lo_m=b_lo,
+                       bend_hi_m=b_hi, loads=loads, end_time_s=t0 + T)
+    return PieceResult(hist, end, cut_kg, delivered, peak)

@@ -6,8 +6,6 @@ Also the one output convention: ``./scraperflow-out/<command>/`` by default.
 
 import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -133,25 +131,82 @@ def test_rsm_out_holding_the_runs_file(tmp_path, monkeypatch):
     assert sorted(p.name for p in out.iterdir()) == ["runs.csv", io.LOG_FILE]
 
 
-@pytest.mark.skipif(not hasattr(os, "geteuid") or shutil.which("setpriv") is None,
-                    reason="needs setpriv to drop root, or a non-root user")
-def test_really_unwritable_folder_as_an_unprivileged_user(tmp_path_factory):
+NOBODY = 65534
+
+
+def _invoke_as(uid: int, gid: int, cwd: Path, argv: list[str]) -> dict:
+    """Run ``scraperflow argv`` in a child forked from this (already imported) process, as uid:gid.
+
+    The child drops root with setgroups/setgid/setuid and runs the CLI in-process through
+    CliRunner, so it reads no file of the checkout: the test passes in a checkout only its owner
+    can read (a 0700 home or temporary folder), where a subprocess run as 'nobody' could not even
+    import scraperflow. Its exit code and output come back through a pipe as JSON.
+    """
+    import json
+    import traceback
+
+    rfd, wfd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns into pytest
+        os.close(rfd)
+        try:
+            os.chdir(cwd)
+            os.setgroups([])
+            os.setgid(gid)
+            os.setuid(uid)
+            os.environ["HOME"] = str(cwd)
+            r = CliRunner().invoke(main, argv)
+            out = {"uid": os.geteuid(), "exit_code": r.exit_code, "stdout": r.stdout, "stderr": r.stderr,
+                   "exception": None if r.exception is None or isinstance(r.exception, SystemExit)
+                   else "".join(traceback.format_exception(r.exception))}
+        except BaseException:  # noqa: BLE001 - reported to the parent
+            out = {"uid": os.geteuid(), "exit_code": None, "stdout": "", "stderr": "",
+                   "exception": traceback.format_exc()}
+        with os.fdopen(wfd, "w") as f:
+            f.write(json.dumps(out))
+        os._exit(0)
+    os.close(wfd)
+    with os.fdopen(rfd) as f:
+        text = f.read()
+    os.waitpid(pid, 0)
+    return json.loads(text)
+
+
+def _traversable_temp_folder() -> str:
+    """A temporary folder whose every ancestor 'others' may traverse ($TMPDIR may be a 0700 one)."""
+    import stat
+    import tempfile
+
+    for cand in (tempfile.gettempdir(), "/tmp", "/var/tmp", "/dev/shm"):
+        p = Path(cand).resolve()
+        if p.is_dir() and all(q.stat().st_mode & stat.S_IXOTH for q in (p, *p.parents)):
+            return str(p)
+    pytest.fail("no temporary folder that 'nobody' can traverse: set TMPDIR to one")
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0,
+                    reason="drops root to 'nobody': needs root")
+def test_really_unwritable_folder_as_an_unprivileged_user():
     """The modes, not a stand-in: run as 'nobody' (from root) against a 0555 folder."""
     import tempfile
 
-    base = Path(tempfile.mkdtemp(prefix="sf-ro-", dir="/tmp"))
+    parent = _traversable_temp_folder()
+    base = Path(tempfile.mkdtemp(prefix="sf-ro-", dir=parent))
     try:
-        base.chmod(0o755)
+        base.chmod(0o711)  # 'nobody' may traverse it, not list it
         ro = base / "ro"
         ro.mkdir(mode=0o555)
         ro.chmod(0o555)
-        cmd = [sys.executable, "-m", "scraperflow", "scenario", "export", str(ro / "x.toml")]
-        if os.geteuid() == 0:
-            cmd = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", *cmd]
-        r = subprocess.run(cmd, capture_output=True, text=True, cwd=base,
-                           env={**os.environ, "HOME": str(base)})
-        assert r.returncode == 2, r.stderr
-        assert r.stderr.strip().count("\n") == 0 and "FILE [file]:" in r.stderr and "is not writable" in r.stderr
+        # import here what the command imports lazily, so the child need not read the checkout
+        warm = CliRunner().invoke(main, ["scenario", "export", str(base / "warm.toml")])
+        assert warm.exit_code == 0, warm.output
+        (base / "warm.toml").unlink()
+        r = _invoke_as(NOBODY, NOBODY, base, ["scenario", "export", str(ro / "x.toml")])
+        assert r["exception"] is None, r["exception"]
+        assert r["uid"] == NOBODY
+        assert r["exit_code"] == 2, r
+        err = r["stderr"].strip()
+        assert err.count("\n") == 0 and "FILE [file]:" in err and "is not writable" in err, err
         assert list(ro.iterdir()) == []
     finally:
         shutil.rmtree(base, ignore_errors=True)

@@ -3,15 +3,25 @@
 #  - installs the LIGGGHTS DEM engine (Debian package, lean) when it is missing and we are root,
 #    so the DEM tests run instead of skipping; likewise Chromium for the report's browser test;
 #  - creates .venv, installs the package with its test extras, runs pytest.
-# Opt-in: SCRAPERFLOW_MIN_DEPS=1 (or --min-deps as the first argument) runs the same suite in a
-# separate venv, .venv-min, with every direct dependency at its floor (constraints/minimum.txt).
+# Dependency versions, three modes (the first argument, or an environment variable):
+#  - default: the tested versions of constraints/locked.txt (pip install -c), what CI runs;
+#  - --latest (or SCRAPERFLOW_LATEST=1): the newest versions pip picks, in a separate venv,
+#    .venv-latest, to see whether a new release changes anything;
+#  - --min-deps (or SCRAPERFLOW_MIN_DEPS=1): every direct dependency at its floor
+#    (constraints/minimum.txt), in a separate venv, .venv-min.
+# Any further arguments go to pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 MIN_DEPS=${SCRAPERFLOW_MIN_DEPS:-0}
-if [ "${1:-}" = "--min-deps" ]; then
-  MIN_DEPS=1
-  shift
+LATEST=${SCRAPERFLOW_LATEST:-0}
+case "${1:-}" in
+  --min-deps) MIN_DEPS=1; shift ;;
+  --latest) LATEST=1; shift ;;
+esac
+if [ "$MIN_DEPS" = "1" ] && [ "$LATEST" = "1" ]; then
+  echo "error: choose one of --min-deps (SCRAPERFLOW_MIN_DEPS=1) and --latest (SCRAPERFLOW_LATEST=1)" >&2
+  exit 2
 fi
 
 if ! command -v liggghts >/dev/null 2>&1; then
@@ -39,18 +49,25 @@ fi
 
 PY=${PYTHON:-python3}
 VENV=.venv
+CONSTRAINTS=()
 if [ "$MIN_DEPS" = "1" ]; then
   VENV=.venv-min
+  CONSTRAINTS=(-c constraints/minimum.txt)
   echo "== minimum dependency versions (constraints/minimum.txt) in $VENV =="
+elif [ "$LATEST" = "1" ]; then
+  VENV=.venv-latest
+  echo "== newest dependency versions in $VENV =="
+elif [ -f constraints/locked.txt ]; then
+  CONSTRAINTS=(-c constraints/locked.txt)
 fi
 if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
 "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null 2>&1 || true
-if [ "$MIN_DEPS" = "1" ]; then
-  "$VENV/bin/python" -m pip install -q -c constraints/minimum.txt -e ".[test]"
+if [ "$LATEST" = "1" ]; then
+  "$VENV/bin/python" -m pip install -q --upgrade --upgrade-strategy eager -e ".[test]"
 else
-  "$VENV/bin/python" -m pip install -q -e ".[test]"
+  "$VENV/bin/python" -m pip install -q ${CONSTRAINTS[@]+"${CONSTRAINTS[@]}"} -e ".[test]"
 fi
 export MPLBACKEND=Agg
 exec "$VENV/bin/python" -m pytest -q "$@"

@@ -214,6 +214,8 @@ def test_campaign_cli(tmp_path, monkeypatch, model_case_folder):
     assert "tests the pipeline, not the physics" in r.output and "campaign wall time" in r.output
     r = CliRunner().invoke(main, ["dem", "campaign", str(plan), "--out", str(out)])
     assert r.exit_code == 0 and "tasks: 0 run, 6 already finished (skipped)" in r.output
+    r = CliRunner().invoke(main, ["dem", "campaign", "-q", str(plan), "--out", str(out)])
+    assert r.exit_code == 0 and r.output == "", r.output  # -q: errors only (tests/cli/test_cli_quiet.py)
     r = CliRunner().invoke(main, ["dem", "campaign", "nonesuch", "--out", str(tmp_path / "x")])
     assert r.exit_code == 2 and "PLAN" in r.output
     (tmp_path / "foreign").mkdir()

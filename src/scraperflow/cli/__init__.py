@@ -162,12 +162,29 @@ def _set_verbose(ctx, param, value):
 
 
 def verbosity_options(fn):
-    """``--quiet``/``--verbose`` on a command (the same as on the group)."""
+    """``--quiet``/``--verbose`` on a command (the same as on the group).
+
+    Every command gets them anyway (:func:`_with_verbosity` at registration); the decorator
+    only fixes where they appear in a command's ``--help``.
+    """
     fn = click.option("-q", "--quiet", is_flag=True, expose_value=False, callback=_set_quiet,
                       help="Print errors only (no progress, no summary).")(fn)
     fn = click.option("-v", "--verbose", is_flag=True, expose_value=False, callback=_set_verbose,
                       help="Print debug lines and the traceback of an internal error.")(fn)
     return fn
+
+
+def _with_verbosity(command: click.Command) -> None:
+    """Give every command and subgroup below ``command`` the ``-q``/``-v`` options it lacks.
+
+    What the command prints goes through :mod:`scraperflow.cli._ui` (``_ui.echo``,
+    ``_ui.console``, ``_ui.info``/``warn``, ``_ui.Progress``), which honours them.
+    """
+    for sub in getattr(command, "commands", {}).values():
+        names = {p.name for p in sub.params}
+        if "quiet" not in names and "verbose" not in names:
+            verbosity_options(sub)  # appends to sub.params through click's decorator protocol
+        _with_verbosity(sub)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -192,6 +209,7 @@ def _register() -> None:
         except ModuleNotFoundError as err:  # command module not written yet
             if err.name != f"scraperflow.cli.{mod}":
                 raise
+    _with_verbosity(main)
 
 
 _register()

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import click
 
+from scraperflow.cli import _ui
 from scraperflow.errors import InputError
 
 DEFAULT_OUT = Path("scraperflow-out") / "optimize-robust"
@@ -16,7 +17,6 @@ DEFAULT_OUT = Path("scraperflow-out") / "optimize-robust"
 def robust_command(spec_file: Path, scenario_file, algorithm, population_size, generations, seed, out_dir,
                    default_out: Path) -> None:
     """Load the spec, run the robust and the nominal optimisation, print the comparison, write the outputs."""
-    from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
     from rich.table import Table
 
@@ -30,7 +30,7 @@ def robust_command(spec_file: Path, scenario_file, algorithm, population_size, g
     spec, base = load_robust_spec(spec_file)
     spec = with_overrides(spec, population_size, generations, seed)
     out_dir = DEFAULT_OUT if Path(out_dir) == Path(default_out) else out_dir
-    console = Console(width=None if sys.stdout.isatty() else 150)
+    console = _ui.console(width=None if sys.stdout.isatty() else 150)
     obj = spec.objective
     stat = obj.statistic.value + (f" (q = {obj.q:g})" if obj.q is not None else "")
     console.print(f"[bold]robust[/bold] {spec.name}: {stat} of {obj.response} over {spec.sample.size} samples of "

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from scraperflow.cli import main
+from scraperflow.cli import _ui, main
 from scraperflow.errors import InputError
 
 
@@ -103,12 +103,11 @@ def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_u
 
 
 def _report(result, log, out_dir, names, timings):
-    from rich.console import Console
     from rich.table import Table
 
-    con = Console()
+    con = _ui.console()
     if not con.is_terminal:  # piped: do not squeeze the scenario keys into 80 columns
-        con = Console(width=130)
+        con = _ui.console(width=130)
     tab = Table(title=f"scraperflow calibrate — {log.source}", header_style="bold")
     for col in ("parameter", "scenario key", "value", "95 % interval", "±", "prior", "identifiable"):
         tab.add_column(col)
@@ -193,4 +192,4 @@ def _synthesize(scenario, out_path: Path, *, seed, passes, noise_kw, noise_phi, 
         write_csv(out_path, frame, header_comment=f"synthetic drive log of scenario {scenario.name}, seed {seed}; "
                                                   f"true parameters: {truth_text}; noise AR(1) "
                                                   f"{noise_kw:g} kW, phi {noise_phi:g}")
-    click.echo(f"wrote {out_path}: {len(frame)} rows, {frame['time_s'].iloc[-1] / 60:.1f} min; true {truth_text}")
+    _ui.echo(f"wrote {out_path}: {len(frame)} rows, {frame['time_s'].iloc[-1] / 60:.1f} min; true {truth_text}")

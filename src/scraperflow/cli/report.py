@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from scraperflow.cli import main
+from scraperflow.cli import _ui, main
 from scraperflow.errors import InputError
 
 
@@ -54,15 +54,14 @@ def report(run_dirs, reproduce, out_file, markdown_file, title) -> None:
             write_text(markdown_file, to_markdown(rep.reproduction))
         except OSError as err:
             raise InputError(f"--markdown {markdown_file}: cannot write: {err.strerror or err}") from None
-        click.echo(f"wrote {markdown_file}")
+        _ui.echo(f"wrote {markdown_file}")
     if out_file is not None:
         write_report(rep, out_file)
         n_flag = len(rep.summary.warnings)
         unknown = [s.folder for s in rep.sections if not s.recognised]
         for folder in unknown:
-            click.echo(f"note: {folder}: not recognised (no simulate, optimize, rsm, validate or calibrate JSON); "
-                       "listed as such",
-                       err=True)
-        click.echo(f"wrote {out_file}: {len(rep.sections)} run section(s), {len(rep.table_keys)} tables, "
+            _ui.info(f"note: {folder}: not recognised (no simulate, optimize, rsm, validate or calibrate JSON); "
+                     "listed as such")
+        _ui.echo(f"wrote {out_file}: {len(rep.sections)} run section(s), {len(rep.table_keys)} tables, "
                    f"{rep.figure_count} figures" + (", reproduction" if reproduce else "")
                    + (f"; {n_flag} value(s) outside their limits" if n_flag else ""))

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from scraperflow.cli import main
+from scraperflow.cli import _ui, main
 
 DEFAULT_OUT = Path("scraperflow-out") / "sweep"
 
@@ -64,7 +64,6 @@ def _print_summary(result, spec, console) -> None:
 @click.option("--no-figures", is_flag=True, default=False, help="Skip the figures.")
 def sweep(spec_file, scheduler, workers, serial, batch_size, out_dir, no_figures) -> None:
     """Run the points of SPEC_FILE (grid, LHS, Sobol or Saltelli design) and write results.parquet and figures."""
-    from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from scraperflow.errors import InputError
@@ -74,7 +73,7 @@ def sweep(spec_file, scheduler, workers, serial, batch_size, out_dir, no_figures
     spec, base = load_sweep_spec(spec_file)
     if serial and scheduler:
         raise InputError("--serial and --scheduler exclude each other")
-    console = Console(width=None if sys.stdout.isatty() else 150)
+    console = _ui.console(width=None if sys.stdout.isatty() else 150)
     console.print(f"[bold]sweep[/bold] {spec.name}: {spec.n_points()} points ({spec.design.kind.value}, "
                   f"run {spec.run.kind.value}) over {', '.join(spec.parameters)}")
     small = not serial and not scheduler and not batch_size and is_small_sweep(spec)

@@ -24,7 +24,7 @@ ROBUST = ('name = "q"\n[uncertain."face.inclination_deg"]\ndistribution = "norma
           'low = -5.0\nhigh = 15.0\n[sample]\nsize = 8\nseed = 2\n[objective]\nstatistic = "quantile"\nq = 0.9\n'
           'response = "specific_energy_kwh_per_t"\n[optimizer]\npopulation_size = 8\ngenerations = 2\n')
 
-#: command -> (its argv with {tmp}, {case}, {log} placeholders, the file or folder it writes)
+#: command -> (its argv with {tmp}, {case}, {log}, {run} placeholders, the file or folder it writes)
 CASES = {
     "scenario export": (["scenario", "export", "{tmp}/x.toml"], "x.toml"),
     "simulate": (["simulate", "{tmp}/face.toml", "--out", "{tmp}/o"], "o/summary.json"),
@@ -36,7 +36,7 @@ CASES = {
     "rsm": (["rsm", "--out", "{tmp}/o"], "o"),
     "dem read": (["dem", "read", "{case}", "--out", "{tmp}/o"], "o"),
     "validate": (["validate", "{case}", "--whole-run", "--no-figures", "--out", "{tmp}/o"], "o/table4.csv"),
-    "report": (["report", "{case}", "--out", "{tmp}/r.html"], "r.html"),
+    "report": (["report", "{run}", "--out", "{tmp}/r.html"], "r.html"),
     "report --reproduce": (["report", "--reproduce", "--out", "{tmp}/r.html", "--markdown", "{tmp}/r.md"], "r.md"),
     "calibrate --synthesize": (["calibrate", "--synthesize", "{tmp}/syn.csv", "{tmp}/face.toml"], "syn.csv"),
     "calibrate": (["calibrate", "{log}", "{tmp}/face.toml", "--bootstrap", "50", "--no-figures", "--out",
@@ -62,6 +62,8 @@ def inputs(tmp_path_factory):
     shutil.copytree(DATA / "dem" / "sample_case", d / "case")
     r = CliRunner().invoke(main, ["calibrate", "--synthesize", str(d / "log.csv"), str(d / "face.toml")])
     assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(main, ["validate", str(d / "case"), "--whole-run", "--no-figures", "--out", str(d / "run")])
+    assert r.exit_code == 0, r.output  # a run folder for the report
     return d
 
 
@@ -85,7 +87,7 @@ def test_every_command_has_a_quiet_case():
 def test_quiet_prints_nothing_and_still_writes(name, where, inputs, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     argv, written = CASES[name]
-    argv = [a.format(tmp=tmp_path, case=inputs / "case", log=inputs / "log.csv") for a in argv]
+    argv = [a.format(tmp=tmp_path, case=inputs / "case", log=inputs / "log.csv", run=inputs / "run") for a in argv]
     for f in ("face.toml", "cycle.toml", "cr.toml", "sweep.toml", "robust.toml"):
         shutil.copy(inputs / f, tmp_path / f)
     if where == "command":  # after the command's name (and its subcommand's), before the arguments
@@ -108,7 +110,7 @@ def test_quiet_is_accepted_after_the_arguments_too(inputs, tmp_path):
 def test_without_quiet_the_same_commands_talk(inputs, tmp_path):
     """The check above can fail: without -q these commands print their summaries."""
     for argv in (["sweep", str(inputs / "sweep.toml"), "--serial", "--no-figures", "--out", str(tmp_path / "s")],
-                 ["report", str(inputs / "case"), "--out", str(tmp_path / "r.html")]):
+                 ["report", str(inputs / "run"), "--out", str(tmp_path / "r.html")]):
         r = CliRunner().invoke(main, argv)
         assert r.exit_code == 0 and r.output.count("\n") >= 1, r.output
 

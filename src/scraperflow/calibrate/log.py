@@ -24,6 +24,9 @@ UNITS = {"time_s": "s", "shearer_position_m": "m", "chain_speed_m_per_min": "m/m
 _DRIVE = re.compile(r"^power_(?P<drive>[a-z0-9_]+)_kw$")
 #: fewest usable rows a fit is attempted on
 MIN_ROWS = 20
+#: the largest magnitude a logged value may have, per unit: far beyond any longwall (drives of a few
+#: MW, faces of a few km, shifts of hours), and small enough that sums of squares stay finite
+PLAUSIBLE_MAX = {"s": 1e9, "m": 1e6, "m/min": 1e4, "kW": 1e6, "t/h": 1e6}
 
 
 class LogError(InputError):
@@ -108,6 +111,17 @@ def _numeric(frame: pd.DataFrame, column: str) -> np.ndarray:
     return vals.to_numpy(dtype=float)
 
 
+def _check_plausible(column: str, values: np.ndarray) -> None:
+    """Refuse a finite value beyond :data:`PLAUSIBLE_MAX` of its unit (a unit mix-up or a logger glitch)."""
+    unit = UNITS.get(column, "kW")
+    bound = PLAUSIBLE_MAX[unit]
+    bad = np.flatnonzero(np.isfinite(values) & (np.abs(values) > bound))
+    if bad.size:
+        i = int(bad[0])
+        raise LogError(column, f"{values[i]:g} in data row {i + 1} is beyond any plausible value "
+                               f"(|value| ≤ {bound:g} {unit}); {bad.size} such row(s)")
+
+
 def read_log(path: str | Path, *, gap_limit_s: float | None = None) -> MeasuredLog:
     """Read a drive log and check it.
 
@@ -121,7 +135,8 @@ def read_log(path: str | Path, *, gap_limit_s: float | None = None) -> MeasuredL
     Raises
     ------
     LogError
-        Missing column, non-numeric value, non-monotone time, too few rows, constant power.
+        Missing column, non-numeric value, a value beyond :data:`PLAUSIBLE_MAX`, non-monotone
+        time, too few rows, constant power.
     """
     path = Path(path)
     frame = _read_table(path)
@@ -141,6 +156,11 @@ def read_log(path: str | Path, *, gap_limit_s: float | None = None) -> MeasuredL
         p_kw = np.sum(list(drive_kw.values()), axis=0)
     opt = {c: _numeric(frame, c) if c in frame.columns else None
            for c in ("chain_speed_m_per_min", "haulage_speed_m_per_min", "delivered_t_per_h")}
+    columns = {"time_s": t, "shearer_position_m": x, **{c: drive_kw[_DRIVE.match(c)["drive"]] for c in drives},
+               **({"power_kw": p_kw} if "power_kw" in frame.columns else {}),
+               **{c: v for c, v in opt.items() if v is not None}}
+    for col, values in columns.items():
+        _check_plausible(col, values)
     keep = np.isfinite(t) & np.isfinite(x) & np.isfinite(p_kw)
     if opt["chain_speed_m_per_min"] is not None:
         keep &= np.isfinite(opt["chain_speed_m_per_min"])

@@ -387,6 +387,13 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
     pieces = log_pieces(log, vj_const, tolerance_m=tol)
     span = (log.shearer_position_m.min(), log.shearer_position_m.max())
     messages = []
+    on_face = (log.shearer_position_m >= -1.0) & (log.shearer_position_m <= c.length_m + 1.0)
+    if not on_face.any():
+        from scraperflow.calibrate.log import LogError
+
+        raise LogError("shearer_position_m", f"every logged position lies outside the face 0–{c.length_m:g} m of the "
+                                             f"scenario ({span[0]:.1f}–{span[1]:.1f} m): another conveyor, or the "
+                                             "wrong scenario (face.length_m)")
     if span[0] < -1.0 or span[1] > c.length_m + 1.0:
         messages.append(f"shearer_position_m [m] spans {span[0]:.1f}–{span[1]:.1f} m, outside the face "
                         f"0–{c.length_m:g} m of the scenario: is this the right conveyor?")

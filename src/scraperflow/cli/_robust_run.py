@@ -40,7 +40,7 @@ def robust_command(spec_file: Path, scenario_file, algorithm, population_size, g
     if use_dask:
         from scraperflow.sweep.run import open_client
 
-        ctx = open_client(spec.execution.scheduler, spec.execution.workers)
+        ctx = open_client(spec.execution.scheduler, spec.execution.workers, option="execution.scheduler")
     else:
         ctx = nullcontext(None)
     with ctx as client, Progress(TextColumn("[bold]robust[/bold]"), BarColumn(), MofNCompleteColumn(),

@@ -70,6 +70,9 @@ def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_u
     if synth_out is not None:
         if scenario_file is not None:
             raise InputError("--synthesize takes at most one argument, the scenario file")
+        from scraperflow.io import check_out_file
+
+        check_out_file(synth_out, "--synthesize", inputs=[log_file])  # before any work
         _synthesize(load_scenario(log_file), synth_out, seed=seed, passes=passes, noise_kw=noise_kw,
                     noise_phi=noise_phi, dt_s=dt_s, gaps=gaps, delivered=delivered, per_drive=per_drive,
                     truth=(true_f, true_f1, true_lambda), xi=true_xi, beta=true_beta, pieces=tuple(pieces_per_pass),
@@ -183,13 +186,19 @@ def _synthesize(scenario, out_path: Path, *, seed, passes, noise_kw, noise_phi, 
     frame, tr = synthesize(scenario, settings, np.random.default_rng(seed), theta_true=[f, f1, f1 * lam], xi_true=xi,
                            beta_true=beta)
     truth_text = ", ".join(f"{k} = {v:.6g}" for k, v in tr.items())
-    if out_path.suffix.lower() in (".parquet", ".pq"):
-        from scraperflow.io import atomic_path
+    try:
+        if out_path.suffix.lower() in (".parquet", ".pq"):
+            from scraperflow.io import atomic_path
 
-        with atomic_path(out_path) as tmp:
-            frame.to_parquet(tmp, index=False)
-    else:
-        write_csv(out_path, frame, header_comment=f"synthetic drive log of scenario {scenario.name}, seed {seed}; "
-                                                  f"true parameters: {truth_text}; noise AR(1) "
-                                                  f"{noise_kw:g} kW, phi {noise_phi:g}")
+            with atomic_path(out_path) as tmp:
+                frame.to_parquet(tmp, index=False)
+        else:
+            write_csv(out_path, frame, header_comment=f"synthetic drive log of scenario {scenario.name}, seed {seed}; "
+                                                      f"true parameters: {truth_text}; noise AR(1) "
+                                                      f"{noise_kw:g} kW, phi {noise_phi:g}")
+    except OSError as err:
+        from scraperflow.io import OutputWriteError
+
+        raise OutputWriteError(f"--synthesize: cannot write {out_path}: {err.strerror or err}; "
+                               "nothing was written") from None
     _ui.echo(f"wrote {out_path}: {len(frame)} rows, {frame['time_s'].iloc[-1] / 60:.1f} min; true {truth_text}")

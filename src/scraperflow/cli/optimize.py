@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import click
@@ -180,6 +181,10 @@ def optimize(scenario_file, algorithm, population_size, generations, seed, profi
     """Optimise haulage, chain and drum speeds for lump-coal area and energy (embedded case study by default)."""
     if production_min is not None and not (production_min > 0 and production_min < float("inf")):
         raise InputError(f"--production-min [t/h]: must be a finite number > 0, got {production_min!r}")
+    given = click.get_current_context().get_parameter_source("cycle_speeds")
+    if cycle is None and given is not click.core.ParameterSource.DEFAULT:
+        raise InputError(f"--cycle-speeds {cycle_speeds}: needs --cycle (it sets the speeds of the cycle's stages; "
+                         "a single-pass optimisation has one v_q, v_j and n)")
     if cycle is not None:
         for flag, value in (("--robust", robust_spec), ("--checkpoint", checkpoint_file), ("--resume", resume_file)):
             if value is not None:
@@ -206,9 +211,11 @@ def optimize(scenario_file, algorithm, population_size, generations, seed, profi
     scenario = _prepare(scenario_file, profile, algorithm, population_size, generations, seed, production_min)
     # validate the bounds and the energy model (one evaluation of the original point) before any work
     opt = scenario.optimization
-    SpeedProblem(scenario).evaluate_detailed(
-        [[opt.original_haulage_speed_m_per_min, opt.original_chain_speed_m_per_min, opt.original_drum_speed_r_per_min]]
-    )
+    with _named_by_option():
+        SpeedProblem(scenario).evaluate_detailed(
+            [[opt.original_haulage_speed_m_per_min, opt.original_chain_speed_m_per_min,
+              opt.original_drum_speed_r_per_min]]
+        )
     from scraperflow import budget
     from scraperflow.optimize.checkpoint import CheckpointPlan
 
@@ -239,12 +246,19 @@ def _prepare(scenario_file, profile, algorithm, population_size, generations, se
     from scraperflow.scenario import scenario_from_dict
 
     scenario = apply_profile(load_scenario(scenario_file), profile)
-    try:
+    with _named_by_option():
         if production_min is not None:  # one mechanism: the scenario's production goal (h5)
             data = scenario.model_dump()
             data["limits"]["production_goal_t_per_h"] = float(production_min)
             scenario = scenario_from_dict(data)
         return resolve_settings(scenario, algorithm, population_size, generations, seed)
+
+
+@contextmanager
+def _named_by_option():
+    """A scenario error of a key that an option sets names the option first (``--production-min: ...``)."""
+    try:
+        yield
     except ScenarioError as err:
         option = _OPTIONS.get(err.field)
         if option is None:

@@ -46,6 +46,12 @@ def report(run_dirs, reproduce, out_file, markdown_file, title) -> None:
     if markdown_file is not None:
         check_output_path(markdown_file, "--markdown")
     rep = build_report(list(run_dirs), reproduce=reproduce, title=title)
+    if run_dirs and not reproduce and not any(sec.recognised for sec in rep.sections):  # an empty report is no report
+        names = ", ".join(str(d) for d in run_dirs)
+        what = "not a" if len(run_dirs) == 1 else "none is a"
+        raise InputError(f"RUN_DIR {names}: nothing to report: {what} simulate, optimize, rsm, validate, calibrate "
+                         "or cycle run folder (no summary.json, optimize_run.json, anova.json, validation.json "
+                         "or calibration.json of those commands)")
     if markdown_file is not None:
         from scraperflow.io import write_text
         from scraperflow.report.reproduce import to_markdown

@@ -67,9 +67,11 @@ def sweep(spec_file, scheduler, workers, serial, batch_size, out_dir, no_figures
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from scraperflow.errors import InputError
-    from scraperflow.sweep.run import is_small_sweep, open_client, run_sweep
+    from scraperflow.sweep.run import check_scheduler_address, is_small_sweep, open_client, run_sweep
     from scraperflow.sweep.spec import load_sweep_spec
 
+    if scheduler is not None:  # before any work or output
+        scheduler = check_scheduler_address(scheduler)
     spec, base = load_sweep_spec(spec_file)
     if serial and scheduler:
         raise InputError("--serial and --scheduler exclude each other")

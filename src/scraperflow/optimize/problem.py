@@ -26,7 +26,7 @@ from pymoo.core.problem import Problem
 
 from scraperflow.adapter import cut_params, lump_params
 from scraperflow.cutting import mean_cutting_rate_kg_per_s
-from scraperflow.errors import InputError
+from scraperflow.errors import InputError, ScenarioError
 from scraperflow.lump import TABLE10_POLE_M, lump_area_m2
 from scraperflow.optimize.selection import constraint_violation
 from scraperflow.optimize.surrogate import rsm_table11_energy_j
@@ -194,6 +194,9 @@ def check_problem(scenario) -> None:
     InputError
         If the energy model is unknown or the bounds reach the pole of the Table-10 law
         (H = 1000 v_q/n ≥ 621.37 mm).
+    ScenarioError
+        If a goal (h1 pass time, h5 production) is out of reach at every speed within the bounds,
+        naming the goal's key (``limits.production_goal_t_per_h``, ``limits.pass_time_goal_min``).
     """
     energy_model = scenario.optimization.energy_model
     if energy_model not in ENERGY_SOURCES:
@@ -205,6 +208,7 @@ def check_problem(scenario) -> None:
 
         check_supported(cut_params(scenario))
     lo, hi = variable_bounds(scenario)
+    _check_goals_reachable(scenario, hi[0])
     # the slowest coal moves at ξ v_j (constant ratio) or β v_j (flight spill, above the flights)
     c = cut_params(scenario)
     ratio = c.closure.surcharge_speed_ratio
@@ -222,6 +226,31 @@ def check_problem(scenario) -> None:
                 f"revolution of {1000 * h_max:.1f} mm, at or beyond the pole of the Table-10 lump law "
                 f"({1000 * TABLE10_POLE_M:.2f} mm)"
             )
+
+
+def _check_goals_reachable(scenario, vq_max_m_per_min: float) -> None:
+    """Refuse, by name, a pass-time or production goal that no speed within the bounds meets.
+
+    Both goals depend on v_q only (T_pass = L/v_q, Q̄ = v_q H_w B_h ρ c), so the upper haulage-speed
+    bound is the best any candidate can do; an optimisation against such a goal could only end with
+    no feasible solution.
+    """
+    lim, face, coal = scenario.limits, scenario.face, scenario.coal
+    bound = f"the upper haulage-speed bound {vq_max_m_per_min:g} m/min (optimization.haulage_speed_bounds_m_per_min)"
+    if lim.production_goal_t_per_h is not None:
+        best = 3.6 * float(mean_cutting_rate_kg_per_s(vq_max_m_per_min / 60.0, face.web_depth_m, face.mining_height_m,
+                                                      coal.density_kg_per_m3, face.recovery_rate))
+        if best < lim.production_goal_t_per_h:
+            why = (f"the production goal {lim.production_goal_t_per_h:g} t/h is out of reach: a pass produces at most "
+                   f"{best:.0f} t/h, at {bound}; lower the goal or raise the bound")
+            raise ScenarioError("limits.production_goal_t_per_h", why,
+                                text=f"limits.production_goal_t_per_h [t/h]: {why}")
+    if lim.pass_time_goal_min is not None:
+        shortest_min = face.length_m / vq_max_m_per_min
+        if shortest_min > lim.pass_time_goal_min:
+            why = (f"the pass-time goal {lim.pass_time_goal_min:g} min is out of reach: a pass takes at least "
+                   f"{shortest_min:.3g} min, at {bound}; raise the goal or the bound")
+            raise ScenarioError("limits.pass_time_goal_min", why, text=f"limits.pass_time_goal_min [min]: {why}")
 
 
 def evaluate_speeds(scenario, x) -> Evaluation:

@@ -293,13 +293,42 @@ def loop_front(trace: LoopTrace, no_front_message: str):
     return hv_norm, hv, on_front, on_front[distinct_rows(pop["x"][on_front])]
 
 
+#: What each constraint of :func:`scraperflow.optimize.problem.constraint_names` is set by.
+CONSTRAINT_KEYS = {
+    "h1_pass_time": ("pass-time goal", "limits.pass_time_goal_min", "min"),
+    "h5_production": ("production goal", "limits.production_goal_t_per_h", "t/h"),
+    "h6_sa_min": ("lump-area minimum", "limits.sa_min_mm2", "mm²"),
+    "h6_sa_max": ("lump-area maximum", "limits.sa_max_mm2", "mm²"),
+    "g_cap": ("trough capacity", "limits.use_capacity_constraint", ""),
+    "g_pow": ("installed power", "limits.use_power_constraint", ""),
+    "g_ten": ("chain tension", "limits.use_tension_constraint", ""),
+    "g_drum": ("drum loading", "limits.use_drum_constraint", ""),
+}
+
+
+def _least_violating(problem: SpeedProblem, pop) -> str:
+    """Which constraints the final population's least-violating member breaks, each with its key."""
+    i = int(np.argmin(pop["cv"]))
+    ev = problem.evaluate_detailed(pop["x"][i:i + 1])
+    lim = problem.scenario.limits
+    parts = []
+    for name in ev.violated(0):
+        label, key, unit = CONSTRAINT_KEYS.get(name, (name, name, ""))
+        value = getattr(lim, key.split(".", 1)[1], None) if unit else None
+        parts.append(f"{name}, the {label} ({key} = {value:g} {unit})" if value is not None
+                     else f"{name}, the {label} ({key})")
+    v_q, v_j, n = (float(a) for a in pop["x"][i])
+    return (f"the least-violating candidate (v_q {v_q:.3g} m/min, v_j {v_j:.3g} m/min, n {n:.3g} r/min) breaks "
+            + (", ".join(parts) or "no single constraint"))
+
+
 def _post_process(scenario, algorithm: str, parameters, problem: SpeedProblem, trace: LoopTrace) -> OptimizationResult:
     """Hypervolume, front, decision and comparison of a finished loop (the same for every algorithm)."""
     opt = scenario.optimization
     pop = trace.population
     hv_norm, hv, on_front, members = loop_front(
-        trace, f"no feasible solution after {opt.generations} generations; relax the active constraints "
-               "(limits.use_*_constraint) or widen the bounds")
+        trace, f"no feasible solution after {opt.generations} generations; {_least_violating(problem, pop)}; "
+               "relax these constraints or widen the bounds")
     front = problem.evaluate_detailed(pop["x"][members])
     decision = decide(front.energy_j, front.sa_mm2)
     original = problem.evaluate_detailed(

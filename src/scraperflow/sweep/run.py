@@ -241,16 +241,45 @@ def read_done(out_dir: Path, wanted: set[str]) -> pd.DataFrame | None:
 # ------------------------------------------------------------------------------------------
 # clients
 # ------------------------------------------------------------------------------------------
+def check_scheduler_address(address: str, option: str = "--scheduler") -> str:
+    """Refuse, naming ``option``, a Dask scheduler address that no client could connect to.
+
+    Accepted: ``[tcp://|tls://|ws://|wss://]host:port``, or another scheme Dask registers
+    (``inproc://``, ``ucx://``). Raises :class:`~scraperflow.errors.InputError`.
+    """
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+    from distributed.comm.registry import backends
+
+    text = str(address).strip()
+    try:
+        scheme, loc = parse_address(text)
+        if scheme not in backends:
+            raise ValueError(f"unknown scheme {scheme!r} (known: {', '.join(sorted(backends))})")
+        if scheme in ("tcp", "tls", "ws", "wss"):
+            host, port = parse_host_port(loc)
+            if not host or any(c.isspace() for c in host) or not (0 < int(port) < 65536):
+                raise ValueError("needs a host name and a port 1-65535")
+    except (ValueError, TypeError) as err:
+        raise InputError(f"{option}: {address!r} is not a Dask scheduler address (tcp://host:port): {err}") from None
+    return text
+
+
 @contextmanager
-def open_client(scheduler: str | None = None, n_workers: int | None = None) -> Iterator[object]:
+def open_client(scheduler: str | None = None, n_workers: int | None = None, *,
+                option: str = "--scheduler") -> Iterator[object]:
     """A Dask client: ``Client(scheduler)`` for an address, else a process ``LocalCluster``.
 
     The local cluster has ``n_workers`` single-threaded worker processes (default: the
     machine's cores), no dashboard, and its scheduler's HTTP endpoint on a free loopback port
-    (so it never collides with another user's cluster on 8787).
+    (so it never collides with another user's cluster on 8787). A malformed address or one
+    that cannot be reached is an :class:`~scraperflow.errors.InputError` naming ``option``.
     """
     import dask
     from distributed import Client, LocalCluster
+
+    if scheduler:
+        scheduler = check_scheduler_address(scheduler, option)
 
     # The workers' statistical profiler samples every thread each 10 ms: it slowed the
     # Python-heavy per-scenario evaluation by about 1.6x here, and a sweep never reads it.
@@ -259,8 +288,8 @@ def open_client(scheduler: str | None = None, n_workers: int | None = None) -> I
         if scheduler:
             try:
                 client = Client(scheduler, timeout="20s")
-            except (OSError, TimeoutError) as err:
-                raise InputError(f"--scheduler: cannot connect to {scheduler}: {err}") from None
+            except (OSError, TimeoutError, ValueError) as err:
+                raise InputError(f"{option}: cannot connect to {scheduler}: {err}") from None
             try:
                 yield client
             finally:

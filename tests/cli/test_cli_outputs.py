@@ -132,6 +132,7 @@ def test_rsm_out_holding_the_runs_file(tmp_path, monkeypatch):
 
 
 NOBODY = 65534
+CHILD_TIMEOUT_S = 60.0
 
 
 def _invoke_as(uid: int, gid: int, cwd: Path, argv: list[str]) -> dict:
@@ -166,10 +167,24 @@ def _invoke_as(uid: int, gid: int, cwd: Path, argv: list[str]) -> dict:
             f.write(json.dumps(out))
         os._exit(0)
     os.close(wfd)
-    with os.fdopen(rfd) as f:
-        text = f.read()
+    import select
+    import signal
+    import time
+
+    deadline, chunks = time.monotonic() + CHILD_TIMEOUT_S, []
+    with os.fdopen(rfd, "rb") as f:
+        while True:  # a child that hangs (a lock held by another thread at fork time) fails the test
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([f], [], [], left)[0]:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                pytest.fail(f"the child run as uid {uid} did not finish within {CHILD_TIMEOUT_S:g} s")
+            chunk = os.read(f.fileno(), 65536)
+            if not chunk:
+                break
+            chunks.append(chunk)
     os.waitpid(pid, 0)
-    return json.loads(text)
+    return json.loads(b"".join(chunks).decode())
 
 
 def _traversable_temp_folder() -> str:

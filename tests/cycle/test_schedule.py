@@ -258,3 +258,20 @@ def test_batch_schedules_equal_one_candidate_schedules():
     for st, s, b in zip(lists, sets, batch):
         assert b == load_following_schedule(st, C, s)
     assert len({b.pieces for b in batch}) == 3
+
+
+@pytest.mark.parametrize("cycle", ["bidirectional", "unidirectional"])
+@pytest.mark.parametrize("accel", [0.05, 0.01])
+def test_load_following_ramp_limit_on_a_fine_time_grid(cycle, accel):
+    """|v(t₂) − v(t₁)| ≤ a_max (|t₂ − t₁| + Δ_p) at every pair of a fine time grid (Δ_p: the length of the
+    pieces that represent a ramp, each at its midpoint value), across the cycle boundary too. A check on the
+    piece midpoints alone lets a dropped ramp limit through where pieces are long."""
+    s, st, sc = _lf(cycle, chain_acceleration_m_per_s2=accel)
+    T = sc.breakpoints_s[-1]
+    piece = s.cycle.ramp_piece_s if hasattr(s.cycle, "ramp_piece_s") else 1.0
+    t = np.arange(0.0, T, 0.05)
+    v = sc.speed_at(t)
+    for lag_s in (0.05, 1.0, 10.0, 60.0):
+        k = int(round(lag_s / 0.05))
+        dv = np.abs(np.roll(v, -k) - v)  # the roll wraps: the cycle repeats
+        assert np.max(dv) <= accel * (lag_s + piece) * (1 + 1e-9) + 1e-12, (lag_s, np.max(dv))

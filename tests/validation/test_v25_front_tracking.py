@@ -145,3 +145,45 @@ def test_refused_by_name(field, change):
     """A setting front tracking cannot honour is refused by name (the finite volumes honour it)."""
     with pytest.raises(UnsupportedSettingError, match="loss_coefficient_per_m|pulsation"):
         _idle(_block(20.0, 100.0, 300.0), 1.0, c=replace(C, **{field: change}))
+
+
+def _tabulated():
+    from scraperflow.coalflow.transport import TabulatedRatio
+
+    # ξ measured at three loads (a made-up table with the shape of the DEM plateaus): 0.95 at 100 kg/m, 0.85 at 300,
+    # 0.80 at 600; φ = ξ M through them
+    return TabulatedRatio((100.0, 300.0, 600.0), (0.95, 0.85, 0.80))
+
+
+def test_a_tabulated_closure_is_one_object_for_both_providers():
+    """A third closure (ξ tabulated at loads, coalflow/transport.py only) runs on front tracking and on the finite
+    volumes unchanged: a block's front and tail, and a drum loading the face, against the finite volumes at
+    Δx = 0.05 m (L1 within 2 % of the mass, converging; mass exact), and the steady load behind the drum is the
+    closure's own root."""
+    tab = _tabulated()
+    with pytest.raises(ValueError, match="concave"):
+        type(tab)((100.0, 300.0), (0.8, 0.9))  # φ slope rising: not a closure the providers can take
+    st = _block(20.0, 80.0, 400.0)
+    t = 60.0
+    res = front_piece(C, P, st, direction=-1, x_start_m=[0.0], haulage_speed_m_per_s=[0.0],
+                      chain_speed_m_per_s=[1.0], duration_s=[t], rate_per_speed_kg_per_m=0.0, closure_override=tab)
+    end = res.end_state
+    assert float(end.mass_kg()[0]) == pytest.approx(400.0 * 60.0, rel=1e-12)
+    # the tail shock at φ(400)/400, the head of the fan at the first segment's slope 0.95
+    assert end.positions_m[0, 0] == pytest.approx(20.0 + float(tab.flux_shape(400.0)) / 400.0 * t, abs=1e-9)
+    assert end.positions_m[0, int(end.count[0]) - 1] == pytest.approx(80.0 + 0.95 * t, abs=1e-9)
+    dist = []
+    for dx in (0.2, 0.05):
+        grid = Grid.uniform(L, dx)
+        fv = simulate_flow(grid, 1.0, (), t, closure=tab, m0_kg_per_m=st.on_cells(grid.centres_m)[0]).final_kg_per_m
+        dist.append(np.sum(np.abs(end.on_cells(grid.centres_m)[0] - fv)) / np.sum(fv))
+    assert dist[1] < dist[0] and dist[1] < 0.02, dist
+    # a drum (one point source) loading an empty face: the plateau is the closure's steady load
+    c = replace(C, drum_spacing_m=0.0)
+    per_m = c.web_depth_m * c.mining_height_m * c.density_kg_per_m3 * c.recovery_rate
+    res = front_piece(c, P, FrontLoad.empty(1, L), direction=-1, x_start_m=[300.0], haulage_speed_m_per_s=[0.1],
+                      chain_speed_m_per_s=[1.0], duration_s=[200.0], rate_per_speed_kg_per_m=per_m,
+                      web_knots=((0.0, 1.0), (L, 1.0)), tracking=Tracking(sub_sources=1), closure_override=tab)
+    q = float(tab.steady_load(per_m * 0.1, 1.0, 0.1, -1))
+    assert res.peak_load_kg_per_m[0] == pytest.approx(q, rel=1e-12)
+    assert res.cut_kg[0] == pytest.approx(res.delivered_kg[0] + res.end_state.mass_kg()[0], rel=1e-12)

@@ -174,7 +174,7 @@ class Tracking:
 
 def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: int, x_start_m, haulage_speed_m_per_s,
                 chain_speed_m_per_s, duration_s, rate_per_speed_kg_per_m, web_knots=(), t0_s=0.0,
-                with_history: bool = True, tracking: Tracking = Tracking()):
+                with_history: bool = True, tracking: Tracking = Tracking(), closure_override=None):
     """Load of one piece with constant speeds for n candidates by front tracking, from ``state``.
 
     Parameters
@@ -196,6 +196,9 @@ def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: i
     with_history : bool
         False: only the end state and the masses.
     tracking : Tracking
+    closure_override : object, optional
+        Any closure with ``breakpoints()`` (e.g. :class:`~scraperflow.coalflow.transport.TabulatedRatio`);
+        default the transport model of ``cut`` (:func:`closure`).
 
     Returns
     -------
@@ -207,7 +210,7 @@ def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: i
         No steady load behind a source (β v_j ≤ σ v_q: the load grows without bound).
     """
     check_supported(cut, p)
-    clo = closure(cut)
+    clo = closure(cut) if closure_override is None else closure_override
     bm, bp, sl = clo.breakpoints(tracking.onset_segments)
     n = state.rows
     L = float(cut.length_m)

@@ -274,7 +274,12 @@ class _Spill:
     expression without branches (δ = 0: G = y).
     """
 
-    def __init__(self, closure: FlightSpill, n: int):
+    def __init__(self, closure, n: int):
+        self.generic = not isinstance(closure, FlightSpill)
+        if self.generic:  # any other closure object: its back-spill M − φ(M) per unit chain travel (§3.6)
+            self.closure = closure
+            self.c1 = 1.0
+            return
         self.ms = closure.flight_held_load_kg_per_m
         self.d = closure.spill_transition_kg_per_m
         self.c1 = 1.0 - closure.surcharge_speed_ratio  # spill Courant number at C = 1
@@ -282,6 +287,9 @@ class _Spill:
         self.z = np.empty(n)
 
     def __call__(self, m: np.ndarray, out: np.ndarray) -> np.ndarray:
+        if self.generic:
+            out[:] = self.closure.back_spill_shape(m)
+            return out
         y = np.subtract(m, self.ms, out=self.y)
         np.maximum(y, 0.0, out=y)
         if self.d == 0.0:

@@ -197,3 +197,94 @@ class FlightSpill:
         q = np.where(low, q_lo, np.where(ok & (q_hi >= ms + d), q_hi, q_mid))
         # without a finite slope beyond M* + δ (β v_j ≤ σ v_q) a root exists only below the top of h
         return np.where(ok, q, np.where(low, q_lo, np.where(mid_ok & (b > 0), q_mid, np.inf)))
+
+
+@dataclass(frozen=True)
+class TabulatedRatio:
+    """A closure from a table: the coal speed ratio ξ_k = v_c/v_j measured at loads m_k (§3.6 "one closure object").
+
+    φ(M) = f(M)/v_j is the piecewise-linear interpolant through (0, 0) and (m_k, ξ_k m_k), extended
+    beyond the last load with the slope of the last segment. It must be increasing and concave
+    (slopes decreasing, the first ≤ 1: no coal faster than the chain), the conditions every
+    provider relies on.
+
+    Attributes
+    ----------
+    loads_kg_per_m : tuple of float
+        m_k [kg/m], ascending, > 0.
+    speed_ratios : tuple of float
+        ξ_k [-] in (0, 1].
+    """
+
+    loads_kg_per_m: tuple[float, ...]
+    speed_ratios: tuple[float, ...]
+
+    def __post_init__(self):
+        m = np.asarray(self.loads_kg_per_m, dtype=float)
+        xi = np.asarray(self.speed_ratios, dtype=float)
+        if m.ndim != 1 or m.size < 1 or m.shape != xi.shape:
+            raise ValueError("loads_kg_per_m [kg/m] and speed_ratios [-] must be 1-d of equal length >= 1")
+        if not (np.all(np.isfinite(m)) and m[0] > 0 and np.all(np.diff(m) > 0)):
+            raise ValueError(f"loads_kg_per_m [kg/m] must be finite, > 0 and ascending, got {m.tolist()}")
+        if not (np.all(np.isfinite(xi)) and np.all(xi > 0) and np.all(xi <= 1)):
+            raise ValueError(f"speed_ratios [-] must lie in (0, 1], got {xi.tolist()}")
+        slopes = np.diff(np.r_[0.0, m * xi]) / np.diff(np.r_[0.0, m])
+        if np.any(slopes <= 0) or np.any(np.diff(slopes) > 1e-12):
+            raise ValueError(f"the tabulated flux φ = ξ M must be increasing and concave (segment slopes "
+                             f"{np.round(slopes, 6).tolist()} must be positive and decreasing)")
+
+    @property
+    def _table(self):
+        m = np.r_[0.0, np.asarray(self.loads_kg_per_m, dtype=float)]
+        return m, m * np.r_[1.0, np.asarray(self.speed_ratios, dtype=float)]
+
+    @property
+    def surcharge_speed_ratio(self) -> float:
+        """The slowest characteristic speed ratio min φ′ (that of the last segment) [-]."""
+        m, p = self._table
+        return float((p[-1] - p[-2]) / (m[-1] - m[-2]))
+
+    @property
+    def is_linear(self) -> bool:
+        return False
+
+    def flux_shape(self, load_kg_per_m):
+        """φ(M) [kg/m]."""
+        mm = np.asarray(load_kg_per_m, dtype=float)
+        m, p = self._table
+        return np.where(mm <= m[-1], np.interp(mm, m, p), p[-1] + self.surcharge_speed_ratio * (mm - m[-1]))
+
+    def breakpoints(self, onset_segments: int = DEFAULT_ONSET_SEGMENTS) -> tuple[np.ndarray, np.ndarray, float]:
+        """The table itself (φ is piecewise linear: exact); ``onset_segments`` is not used."""
+        m, p = self._table
+        return m.copy(), p.copy(), self.surcharge_speed_ratio
+
+    def flux(self, load_kg_per_m, chain_speed_m_per_s):
+        """f(M) = v_j φ(M) [kg/s]."""
+        return np.asarray(chain_speed_m_per_s, dtype=float) * self.flux_shape(load_kg_per_m)
+
+    def back_spill_shape(self, load_kg_per_m):
+        """M − φ(M) [kg/m]: what slides back per unit chain travel (the finite volumes' spill term)."""
+        mm = np.asarray(load_kg_per_m, dtype=float)
+        return mm - self.flux_shape(mm)
+
+    def steady_load(self, mean_rate_kg_per_s, chain_speed_m_per_s, haulage_speed_m_per_s, direction: int):
+        """Root q of v_j φ(q) − σ v_q q = Q̄ [kg/m] (``inf`` where none: the slowest speed ≤ σ v_q)."""
+        rate = np.asarray(mean_rate_kg_per_s, dtype=float)
+        v_j = np.asarray(chain_speed_m_per_s, dtype=float)
+        u = direction * np.asarray(haulage_speed_m_per_s, dtype=float) / v_j
+        target = rate / v_j
+        m, p = self._table
+        rate, u, target = np.broadcast_arrays(rate, u, target)
+        q = np.full(rate.shape, np.inf)
+        done = np.zeros(rate.shape, dtype=bool)
+        for k in range(m.size - 1):
+            slope = (p[k + 1] - p[k]) / (m[k + 1] - m[k]) - u
+            psi_hi = p[k + 1] - u * m[k + 1]
+            hit = ~done & (target <= psi_hi) & (slope > 0)
+            q = np.where(hit, m[k] + (target - (p[k] - u * m[k])) / np.where(slope > 0, slope, 1.0), q)
+            done |= hit
+        slope = self.surcharge_speed_ratio - u
+        last = ~done & (slope > 0)
+        q = np.where(last, m[-1] + (target - (p[-1] - u * m[-1])) / np.where(slope > 0, slope, 1.0), q)
+        return q

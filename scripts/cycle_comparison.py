@@ -26,7 +26,11 @@ stage, g_pow, g_ten). Each row is evaluated by the closed form (scraperflow.cycl
 checked on the dynamic cycle (finite volumes, warm-up to the periodic state): the table prints both
 energies. kWh per shift: 8 h of cycles at the row's production (periodic state).
 
-Run: ``PYTHONPATH=src .venv/bin/python scripts/cycle_comparison.py [--pop 100 --gens 200 --seed 0]
+With ``--seeds 0,1,2`` every optimised row runs once per seed: the table gives the median kWh/t
+and its spread (min–max over the seeds), the other columns are those of the median seed's point,
+and every seed's point is checked on the dynamic cycle (the worst deviation is printed).
+
+Run: ``PYTHONPATH=src .venv/bin/python scripts/cycle_comparison.py [--pop 100 --gens 200 --seeds 0,1,2]
 [--transport flight_spill|constant_ratio] [--out FILE.md]``
 """
 
@@ -107,17 +111,18 @@ def main() -> None:
     ap.add_argument("--pop", type=int, default=100)
     ap.add_argument("--gens", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", type=str, default=None, help="comma-separated seeds (overrides --seed)")
     ap.add_argument("--lf-pop", type=int, default=None, help="population of the load-following run (default --pop)")
     ap.add_argument("--lf-gens", type=int, default=None, help="generations of the load-following run (default --gens)")
     ap.add_argument("--out", type=Path, default=None, help="also write the markdown table here")
     ap.add_argument("--transport", choices=["flight_spill", "constant_ratio"], default=None,
-                    help="coal.transport_model (default: the scenario's, flight spill; its cycles run on the "
-                         "coarse-grid fallback, about 120x slower than the constant-ratio closed form)")
+                    help="coal.transport_model (default: the scenario's, flight spill)")
     args = ap.parse_args()
+    seeds = [int(x) for x in args.seeds.split(",")] if args.seeds else [args.seed]
     lf_pop, lf_gens = args.lf_pop or args.pop, args.lf_gens or args.gens
     t0 = time.perf_counter()
     sc = case_study(args.transport)
-    print(f"transport: {sc.coal.transport_model.value}; N = {args.pop}, G = {args.gens}, seed {args.seed}")
+    print(f"transport: {sc.coal.transport_model.value}; N = {args.pop}, G = {args.gens}, seeds {seeds}")
     c = cut_params(sc)
     goal = production_goal_t_per_h(sc, CYCLE)
     base, roles = template(CYCLE, c.length_m, cycle_settings(sc))
@@ -132,10 +137,22 @@ def main() -> None:
     timings = {}
 
     def optimised(mode, label, pop, gens):
+        runs = [optimised_seed(mode, label, pop, gens, seed) for seed in seeds]
+        order = np.argsort([r["kwh_t"] for r in runs])
+        med = runs[int(order[len(runs) // 2])]
+        med["kwh_t_all"] = [r["kwh_t"] for r in runs]
+        med["w_rel_all"] = [r["w_rel"] for r in runs]
+        med["feasible_all"] = [r["feasible"] for r in runs]
+        best[mode] = med.pop("_state")
+        for r in runs:
+            r.pop("_state", None)
+        return med
+
+    def optimised_seed(mode, label, pop, gens, seed):
         w0, c0 = time.perf_counter(), time.process_time()
-        res = optimize_cycle(sc, CYCLE, mode=mode, population_size=pop, generations=gens, seed=args.seed,
+        res = optimize_cycle(sc, CYCLE, mode=mode, population_size=pop, generations=gens, seed=seed,
                              production_band=1e-3)
-        timings[mode] = (time.perf_counter() - w0, time.process_time() - c0, pop, gens)
+        timings[(mode, seed)] = (time.perf_counter() - w0, time.process_time() - c0, pop, gens)
         p = res.points["C"]
         names = res.front.variable_names
         x = np.array([[p.variables[n] for n in names]])
@@ -146,7 +163,8 @@ def main() -> None:
         r = row(label, sc, st, sched, float(sp.cut_haulage_m_per_s[0] * 60), float(sp.drum_speed_r_per_s[0] * 60))
         r["variables"] = p.variables
         r["on_bounds"] = p.on_bounds
-        best[mode] = (st, sp)
+        r["seed"] = seed
+        r["_state"] = (st, sp)
         return r
 
     for mode, label in (("constant", "optimised constant speeds"), ("per_stage", "optimised per-stage speeds"),
@@ -166,14 +184,16 @@ def main() -> None:
         f"cycle production; optimised rows within +0.1 %); shift = {SHIFT_H:g} h of cycles. kWh/t and peaks from the "
         "closed form, checked on the dynamic cycle (dyn.).",
         "",
-        "| operation | kWh/t | kWh/t dyn. | kWh per shift | saving vs original | production t/h | peak power kW | "
-        "peak load / capacity | no-load share | v_j range m/min | Sa mm² | feasible |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| operation | kWh/t (median) | spread over seeds | kWh/t dyn. | kWh per shift | saving vs original | "
+        "production t/h | peak power kW | peak load / capacity | no-load share | v_j range m/min | Sa mm² | feasible |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         shift = r["kwh_t"] * r["production"] * SHIFT_H
+        allk = r.get("kwh_t_all")
+        spread = f"{min(allk):.4f}–{max(allk):.4f} ({len(allk)} seeds)" if allk else "—"
         lines.append(
-            f"| {r['label']} | {r['kwh_t']:.4f} | {r['kwh_t_dyn']:.4f} | {shift:,.0f} | "
+            f"| {r['label']} | {r['kwh_t']:.4f} | {spread} | {r['kwh_t_dyn']:.4f} | {shift:,.0f} | "
             f"{100 * (1 - r['kwh_t'] / ref):+.1f} % | {r['production']:.1f} | {r['peak_kw']:.0f} | "
             f"{r['load_cap']:.2f} (dyn. {r['load_cap_dyn']:.2f}) | {100 * r['no_load']:.0f} % | "
             f"{r['vj'][0]:.1f}–{r['vj'][1]:.1f} | {r['sa']:.0f} | "
@@ -182,13 +202,15 @@ def main() -> None:
     for r in rows:
         if "variables" in r:
             ob = ", ".join(f"{n} ({b})" for n, b in r["on_bounds"]) or "none"
-            lines.append(f"- {r['label']}: " + ", ".join(f"{k} = {v:.2f}" for k, v in r["variables"].items())
-                         + f"; on a bound: {ob}")
-    lines.append(f"- closed form vs dynamic cycle, energy per cycle: worst {max(abs(r['w_rel']) for r in rows):.1e} "
-                 "relative")
-    for mode, (wall, cpu, pop, gens) in timings.items():
-        lines.append(f"- {mode}: N = {pop}, G = {gens}; {wall:.0f} s wall, {cpu:.0f} s CPU")
-    lines.append(f"- run: seed {args.seed}; {time.perf_counter() - t0:.0f} s in all; load average "
+            lines.append(f"- {r['label']} (median seed {r['seed']}): "
+                         + ", ".join(f"{k} = {v:.2f}" for k, v in r["variables"].items()) + f"; on a bound: {ob}")
+    worst = max(max((abs(w) for w in r.get("w_rel_all", [r["w_rel"]])), default=0.0) for r in rows)
+    lines.append(f"- fast cycle vs dynamic cycle, energy per cycle, every seed's point: worst {worst:.1e} relative")
+    infeasible = [f"{r['label']}" for r in rows if "feasible_all" in r and not all(r["feasible_all"])]
+    lines.append("- seeds with an infeasible best point: " + (", ".join(infeasible) or "none"))
+    for (mode, seed), (wall, cpu, pop, gens) in timings.items():
+        lines.append(f"- {mode}, seed {seed}: N = {pop}, G = {gens}; {wall:.0f} s wall, {cpu:.0f} s CPU")
+    lines.append(f"- run: seeds {seeds}; {time.perf_counter() - t0:.0f} s in all; load average "
                  + " ".join(f"{v:.2f}" for v in os.getloadavg()))
     text = "\n".join(lines)
     print(text)

@@ -21,6 +21,40 @@ G_M_PER_S2 = 9.81  # standard gravity used throughout [m/s²]
 # --------------------------------------------------------------------------------------------
 # modes: each a closed set, chosen once at the edge (an unknown value fails at load time)
 # --------------------------------------------------------------------------------------------
+class StageKind(StrEnum):
+    """What the shearer does during a stage of a cut cycle (MODEL §14)."""
+
+    CUT = "cut"  # full web (ω = 1 except where already cut)
+    SNAKE = "snake"  # sumping into the next web along the snake: the wedge
+    CLEANUP = "cleanup"  # no new web, or the wedge's remaining triangle
+    IDLE = "idle"  # shearer stopped (reversal, waiting); the conveyor keeps running
+
+
+class StageRole(StrEnum):
+    """Which speeds of a cycle optimisation a stage runs at (the speed types of ``optimize --cycle``)."""
+
+    CUT = "cut"  # cut v_q, cut v_j
+    SNAKE = "snake"  # snake v_q and v_j: the snake in and the wedge cleanup behind it
+    RUN_THROUGH = "run_through"  # back through the sumped section: cut v_q, cleanup v_j
+    CLEANUP = "cleanup"  # a return run without new web: cleanup v_q and v_j
+    IDLE = "idle"  # a reversal: cleanup v_j
+
+
+class CycleName(StrEnum):
+    """The built-in cycles."""
+
+    BIDIRECTIONAL = "bidirectional"
+    UNIDIRECTIONAL = "unidirectional"
+
+
+class CycleKind(StrEnum):
+    """``cycle.kind`` of the scenario: a built-in cycle or the scenario's own stage list."""
+
+    BIDIRECTIONAL = "bidirectional"
+    UNIDIRECTIONAL = "unidirectional"
+    CUSTOM = "custom"
+
+
 class ShearerDirection(StrEnum):
     """Shearer travel relative to the loaded strand (docs/model.md §1)."""
 

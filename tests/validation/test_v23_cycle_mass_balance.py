@@ -8,6 +8,8 @@ checked against the independent geometric value ρ H_w B_h c ∫ω dx of the sta
 import numpy as np
 import pytest
 
+from scraperflow.adapter import mech_params
+
 from scraperflow.cycle.run import simulate_cycle
 from scraperflow.model import run_pass
 from scraperflow.scenario import case_study, scenario_from_dict
@@ -74,6 +76,13 @@ def test_v23_one_stage_cycle_equals_run_pass(coal, direction):
     assert st.peak_electrical_power_w == pytest.approx(p.summary_arrays.peak_electrical_power_w[0], rel=1e-12)
     assert st.max_chain_tension_n == pytest.approx(p.max_chain_tension_n, rel=1e-12)
     for name, value in p.constraints.as_dict().items():
+        if name == "g_cap":
+            # the pass checks the steady load behind the shearer q_σ (MODEL §6.4); a cycle stage its peak load
+            # (carried coal included): here q_σ plus the transient of the drum parked at the face end, or less with loss
+            q_max = mech_params(s).trough_capacity_kg_per_m
+            assert value == pytest.approx(float(p.summary_arrays.steady_load_kg_per_m[0]) / q_max - 1, rel=1e-12)
+            assert st.constraints.g_cap == pytest.approx(st.peak_load_kg_per_m / q_max - 1, rel=1e-12)
+            continue
         assert getattr(st.constraints, name) == pytest.approx(value, rel=1e-12, abs=1e-12), name
     assert r.cycle_time_s == pytest.approx(p.pass_time_s, rel=1e-15)
     np.testing.assert_allclose(r.series.power_w, p.passes[0].power_w, rtol=1e-12)

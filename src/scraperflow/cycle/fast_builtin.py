@@ -31,7 +31,7 @@ import numpy as np
 
 from scraperflow.adapter import cut_params, mech_params
 from scraperflow.cycle.fast import CycleSummary, StageSpeeds, evaluate_stages
-from scraperflow.cycle.stages import CycleName, Stage, StageKind, builtin_cycle
+from scraperflow.cycle.stages import CycleName, Stage, StageKind, StageRole, builtin_cycle
 
 #: Machine limit of the haulage speed (T5) [m/s]: the cleanup speed is capped here.
 MAX_HAULAGE_M_PER_S = 30.4 / 60.0
@@ -75,24 +75,15 @@ def cycle_settings(scenario) -> CycleSettings:
                          reversal_time_s=cy.reversal_time_s, cleanup_speed_m_per_s=clean)
 
 
-def template(name: CycleName | str, length_m: float, settings: CycleSettings) -> tuple[list[Stage], list[str]]:
-    """Stages of a built-in cycle and the role of each (speeds of the Stage objects are placeholders)."""
+def template(name: CycleName | str, length_m: float, settings: CycleSettings) -> tuple[list[Stage], list[StageRole]]:
+    """Stages of a built-in cycle (speeds of the Stage objects are placeholders) and the role of each.
+
+    The roles are those the built-in cycle gives its stages (:class:`~scraperflow.params.StageRole`),
+    not inferred from the placeholder speeds."""
     stages = builtin_cycle(name, length_m=length_m, snake_length_m=settings.snake_length_m, haulage_speed_m_per_s=1.0,
                            drum_speed_r_per_s=1.0, chain_speed_m_per_s=1.0, snake_speed_ratio=0.5,
                            cleanup_speed_m_per_s=3.0, reversal_time_s=settings.reversal_time_s)
-    roles = []
-    for st in stages:
-        if st.kind is StageKind.IDLE:
-            roles.append("idle")
-        elif st.haulage_speed_m_per_s == 0.5:
-            roles.append("snake")
-        elif st.haulage_speed_m_per_s == 3.0:
-            roles.append("cleanup")
-        elif st.kind is StageKind.CUT:
-            roles.append("cut")
-        else:
-            roles.append("run_through")
-    return stages, roles
+    return stages, [st.role for st in stages]
 
 
 @dataclass(frozen=True)

@@ -26,33 +26,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import StrEnum
-
 import numpy as np
 
+from scraperflow.params import CycleKind, CycleName, StageKind, StageRole
 
-class StageKind(StrEnum):
-    """What the shearer does during a stage."""
-
-    CUT = "cut"  # full web (ω = 1 except where already cut)
-    SNAKE = "snake"  # sumping into the next web along the snake: the wedge
-    CLEANUP = "cleanup"  # no new web, or the wedge's remaining triangle
-    IDLE = "idle"  # shearer stopped (reversal, waiting); the conveyor keeps running
-
-
-class CycleName(StrEnum):
-    """The built-in cycles."""
-
-    BIDIRECTIONAL = "bidirectional"
-    UNIDIRECTIONAL = "unidirectional"
-
-
-class CycleKind(StrEnum):
-    """``cycle.kind`` of the scenario: a built-in cycle or the scenario's own stage list."""
-
-    BIDIRECTIONAL = "bidirectional"
-    UNIDIRECTIONAL = "unidirectional"
-    CUSTOM = "custom"
+__all__ = ["CycleKind", "CycleName", "Stage", "StageKind", "StageRole", "builtin_cycle", "stage_start_times_s"]
 
 
 def stage_start_times_s(stages) -> np.ndarray:
@@ -82,6 +60,10 @@ class Stage:
         outer knots. Empty for ``idle``.
     duration_s : float
         |end − start|/v_q, or the given idle time [s].
+    role : StageRole, optional
+        Which speeds of a cycle optimisation the stage runs at (cut, snake, run-through, cleanup,
+        idle); default from ``kind`` (a snake's wedge cleanup is set to ``snake`` by the built-in
+        cycles, which run it at the snake speeds).
     """
 
     name: str
@@ -93,8 +75,15 @@ class Stage:
     chain_speed_m_per_s: float
     web_knots: tuple[tuple[float, float], ...] = field(default=())
     duration_s: float = math.nan
+    role: StageRole | None = None
 
     def __post_init__(self):
+        if self.role is None:
+            object.__setattr__(self, "role", {StageKind.CUT: StageRole.CUT, StageKind.SNAKE: StageRole.SNAKE,
+                                              StageKind.CLEANUP: StageRole.CLEANUP,
+                                              StageKind.IDLE: StageRole.IDLE}[StageKind(self.kind)])
+        else:
+            object.__setattr__(self, "role", StageRole(self.role))
         if self.kind is StageKind.IDLE:
             if self.start_m != self.end_m:
                 raise ValueError(f"stage {self.name!r}: an idle stage keeps the shearer in place (start_m = end_m)")
@@ -148,12 +137,13 @@ def _half(length_m: float, snake_m: float, end: str, *, v_cut, v_snake, n, v_j, 
         stages += [
             Stage(f"snake in at {end}", StageKind.SNAKE, x_end, x_in, v_snake, n, v_j, ((x_end, 0.0), (x_in, 1.0))),
             Stage(f"reverse at {end}", StageKind.IDLE, x_in, x_in, 0.0, n, v_j, (), reversal_s),
-            Stage(f"clean wedge at {end}", StageKind.CLEANUP, x_in, x_end, v_snake, n, v_j, ((x_end, 1.0), (x_in, 0.0))),
+            Stage(f"clean wedge at {end}", StageKind.CLEANUP, x_in, x_end, v_snake, n, v_j, ((x_end, 1.0), (x_in, 0.0)),
+                  role=StageRole.SNAKE),
             Stage(f"reverse at {end}", StageKind.IDLE, x_end, x_end, 0.0, n, v_j, (), reversal_s),
         ]
         # back through the sumped section, already cut, at the cutting speed
         stages.append(Stage(f"run through snake at {end}", StageKind.CLEANUP, x_end, x_in, v_cut, n, v_j,
-                            ((x_end, 0.0), (x_in, 0.0))))
+                            ((x_end, 0.0), (x_in, 0.0)), role=StageRole.RUN_THROUGH))
     stages.append(Stage(f"cut to {other}", StageKind.CUT, x_in if b > 0 else x_end, x_far, v_cut, n, v_j,
                         ((x_in, 1.0), (x_far, 1.0))))
     return stages

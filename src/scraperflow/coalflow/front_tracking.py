@@ -47,9 +47,9 @@ from scraperflow.mechanics.tension import LoadIntegrals, lateral_height_m
 from scraperflow.params import CutParams, LateralHeightMode, MechParams, Scheme, TransportModel
 
 #: Point sub-sources per drum over its loading zone (1: the zone's centroid).
-DEFAULT_SUB_SOURCES = 2
+DEFAULT_SUB_SOURCES = 1
 #: Largest change of the web fraction ω within one constant-rate step of a snake [-].
-DEFAULT_D_OMEGA = 0.05
+DEFAULT_D_OMEGA = 0.1
 #: Largest shearer travel between two history nodes [m]: the load integrals are linear between
 #: events, the resistance also depends on the shearer and bend positions (the snake-bend tension).
 DEFAULT_NODE_DX_M = 5.0

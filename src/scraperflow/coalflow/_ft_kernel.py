@@ -19,8 +19,17 @@ exactly. Pure numerics; no I/O.
 
 from __future__ import annotations
 
+import os
+
+import numba
 import numpy as np
 from numba import njit, prange
+
+# The candidates run in parallel on numba's own work queue: the OpenMP layer spins its idle threads,
+# which on a busy 2-core machine made an evaluation 3.5x slower in wall time (163 ms against 45 ms for
+# 100 candidates of a bidirectional cycle under a load average of 3). NUMBA_THREADING_LAYER overrides it.
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "workqueue"
 
 FRONT, SOURCE, MARKER = 0, 1, 2
 
@@ -126,28 +135,35 @@ def _riemann(pos, kind, sid, val, n, i, x, left, right, bm, cap):
 
 
 @njit(cache=True)
-def _integrals(pos, kind, val, n, L, area_m2, cap_m):
-    """(∫M dx, ∫h² dx, ∫_0^{x_b0} M dx, ∫_0^{x_b0} h² dx) of the piecewise-constant load [kg, m³]."""
-    m_all = 0.0
-    h_all = 0.0
-    m_b = 0.0
-    h_b = 0.0
+def _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, out):
+    """∫M dx, ∫h² dx, ∫_0^{x_b0} M dx, ∫_0^{x_b0} h² dx [kg, m³] of the piecewise-constant load into
+    out[0:4], and their time derivatives (the regions' widths change at their walls' speeds) into out[4:8]."""
+    for q in range(8):
+        out[q] = 0.0
     left = 0.0
+    v_left = 0.0
     below = True
     for r in range(n + 1):
         right = pos[r] if r < n else L
+        v_right = spd[r] if r < n else 0.0
         w = right - left
+        dw = v_right - v_left
         mm = val[r]
         hh = min(mm / area_m2, cap_m)
-        m_all += w * mm
-        h_all += w * hh * hh
+        h2 = hh * hh
+        out[0] += w * mm
+        out[1] += w * h2
+        out[4] += dw * mm
+        out[5] += dw * h2
         if below:
-            m_b += w * mm
-            h_b += w * hh * hh
+            out[2] += w * mm
+            out[3] += w * h2
+            out[6] += dw * mm
+            out[7] += dw * h2
         if r < n and kind[r] == MARKER:
             below = False
         left = right
-    return m_all, h_all, m_b, h_b
+        v_left = v_right
 
 
 @njit(cache=True)
@@ -309,10 +325,17 @@ def piece(bm, bp, sl,
     t = 0.0
     kq = 0  # next knot to process
     status = OK
+    acc = np.zeros(8)  # the integrals and their rates
+    node_only = False
+    dt_node = 0.0
+    next_abs = 0.0
+    next_ev = 0
+    next_which = -1
 
     while True:
         # ---- knot: new source speeds and rates, source updates left to right
         if kq < knots.size and knots[kq] <= t + 1e-12:
+            node_only = False
             tau_a = knots[kq]
             tau_b = knots[kq + 1] if kq + 1 < knots.size else tau_a
             dtk = tau_b - tau_a
@@ -360,59 +383,79 @@ def piece(bm, bp, sl,
                         peak = m_hi
                 i += 1
             kq += 1
-        # ---- speeds of every wall (inserts and removals shift the walls)
-        for i in range(n):
-            if kind[i] == FRONT:
-                spd[i] = v_j * _rh(val[i], val[i + 1], bm, bp, sl)
-            elif kind[i] == SOURCE:
-                spd[i] = s_spd[sid[i]]
-            else:
-                spd[i] = mk_spd
+        if not node_only:
+            # ---- speeds of every wall (inserts and removals shift the walls); φ once per region
+            ph_l = _phi(val[0], bm, bp, sl)
+            for i in range(n):
+                ph_r = _phi(val[i + 1], bm, bp, sl)
+                if kind[i] == FRONT:
+                    dm = val[i + 1] - val[i]
+                    spd[i] = v_j * ((ph_r - ph_l) / dm if dm != 0.0 else 1.0)
+                elif kind[i] == SOURCE:
+                    spd[i] = s_spd[sid[i]]
+                else:
+                    spd[i] = mk_spd
+                ph_l = ph_r
+            _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, acc)
+        else:
+            # nothing but time has changed since the last node: the integrals move at their rates
+            for q in range(4):
+                acc[q] += acc[q + 4] * dt_node
         # ---- record a node
         if nn >= node_cap:
             return 0, nn, cut, delivered, peak, FULL_NODES
-        m_all, h_all, m_b, h_b = _integrals(pos, kind, val, n, L, area_m2, cap_m)
         node_t[nn] = t
-        node_m[nn] = m_all
-        node_h[nn] = h_all
-        node_mb[nn] = m_b
-        node_hb[nn] = h_b
+        node_m[nn] = acc[0]
+        node_h[nn] = acc[1]
+        node_mb[nn] = acc[2]
+        node_hb[nn] = acc[3]
         node_head[nn] = val[n]
         nn += 1
         if t >= duration:
             break
         # ---- next event
-        best = duration - t
-        ev = 0  # 0 end, 1 knot, 2 meet, 3 exit
-        which = -1
-        if kq < knots.size:
-            dk = knots[kq] - t
-            if dk <= best:
-                best = dk
-                ev = 1
-        for i in range(n - 1):
-            if kind[i] == SOURCE and kind[i + 1] != MARKER:
-                continue  # a source never catches a front, nor another source (they move in parallel)
-            close = spd[i] - spd[i + 1]
-            if close > 0.0:
-                dt = (pos[i + 1] - pos[i]) / close
+        if node_only:
+            best = max(next_abs - t, 0.0)
+            ev = next_ev
+            which = next_which
+        else:
+            best = duration - t
+            ev = 0  # 0 end, 1 knot, 2 meet, 3 exit
+            which = -1
+            if kq < knots.size:
+                dk = knots[kq] - t
+                if dk <= best:
+                    best = dk
+                    ev = 1
+            for i in range(n - 1):
+                if kind[i] == SOURCE and kind[i + 1] != MARKER:
+                    continue  # a source never catches a front, nor another source (they move in parallel)
+                close = spd[i] - spd[i + 1]
+                if close > 0.0:
+                    dt = (pos[i + 1] - pos[i]) / close
+                    if dt < 0.0:
+                        dt = 0.0
+                    if dt < best:
+                        best = dt
+                        ev = 2
+                        which = i
+            if n > 0 and kind[n - 1] == FRONT and spd[n - 1] > 0.0:
+                dt = (L - pos[n - 1]) / spd[n - 1]
                 if dt < 0.0:
                     dt = 0.0
                 if dt < best:
                     best = dt
-                    ev = 2
-                    which = i
+                    ev = 3
+                    which = n - 1
+            next_abs = t + best
+            next_ev = ev
+            next_which = which
+        node_only = False
         if v_q > 0.0 and best * v_q > max_node_dx_m:
             best = max_node_dx_m / v_q
-            ev = 4  # a node only
-        if n > 0 and kind[n - 1] == FRONT and spd[n - 1] > 0.0:
-            dt = (L - pos[n - 1]) / spd[n - 1]
-            if dt < 0.0:
-                dt = 0.0
-            if dt < best:
-                best = dt
-                ev = 3
-                which = n - 1
+            ev = 4  # a node only: the structural event stays next
+            node_only = True
+            dt_node = best
         # ---- advance
         if best > 0.0:
             for i in range(n):
@@ -480,11 +523,11 @@ def piece(bm, bp, sl,
             if nn >= node_cap:
                 return 0, nn, cut, delivered, peak, FULL_NODES
             node_t[nn] = t
-            m_all, h_all, m_b, h_b = _integrals(pos, kind, val, n, L, area_m2, cap_m)
-            node_m[nn] = m_all
-            node_h[nn] = h_all
-            node_mb[nn] = m_b
-            node_hb[nn] = h_b
+            _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, acc)
+            node_m[nn] = acc[0]
+            node_h[nn] = acc[1]
+            node_mb[nn] = acc[2]
+            node_hb[nn] = acc[3]
             node_head[nn] = val[n]
             nn += 1
             n = _remove(pos, kind, sid, val, n, n - 1, True)

@@ -48,16 +48,20 @@ def test_recovery_over_24_realistic_logs(tmp_path, scenario):
     rows = _recover(tmp_path, scenario, list(range(100, 124)), **REALISTIC)
     n = len(rows)
     for k in NAMES:
-        covered = sum(e[k].ci_low <= truth[k] <= e[k].ci_high for truth, e, _ in rows) / n
+        ident = [(truth, e) for truth, e, _ in rows if e[k].status == "identified"]
+        covered = sum(e[k].ci_low <= truth[k] <= e[k].ci_high for truth, e in ident) / len(ident)
         assert 0.85 <= covered <= 1.0, (k, covered)
+        assert len(ident) >= 0.9 * n, (k, len(ident))
+    assert all(e["f"].identifiable for _, e, _ in rows)
     for k in ("f", "f1"):
-        assert all(e[k].identifiable for _, e, _ in rows), k
+        assert all(e[k].status in ("identified", "combined") for _, e, _ in rows), k
         within = np.mean([abs(e[k].value / truth[k] - 1) <= 0.02 for truth, e, _ in rows])
         assert within >= 0.90, (k, within)
-    # no confident miss: an estimate off by more than 2 % never claims an interval narrower than ±2 %
+    # no confident miss: an identified estimate off by more than 2 % never claims an interval narrower than ±2 %
+    # (a combined one's interval is conditional on the held prior and says so)
     for truth, e, _ in rows:
         for k in NAMES:
-            if abs(e[k].value / truth[k] - 1) > 0.02:
+            if e[k].status == "identified" and abs(e[k].value / truth[k] - 1) > 0.02:
                 assert e[k].rel_half_width > 0.02, (k, e[k])
 
 
@@ -263,4 +267,8 @@ def test_noisy_position_gets_a_tolerance_above_the_noise(tmp_path, scenario):
     r = calibrate(log, scenario, rng=np.random.default_rng(0), n_boot=200)
     assert r.parameter("f").value == pytest.approx(truth["f"], rel=0.02)
     f1 = r.parameter("f1")
-    assert f1.ci_low <= truth["f1"] <= f1.ci_high
+    if f1.status == "identified":
+        assert f1.ci_low <= truth["f1"] <= f1.ci_high
+    else:  # λ held at its prior (κ not determined by this 3-pass log): f1 carries the combination
+        assert f1.status == "combined" and r.parameter("lambda").status == "prior"
+        assert f1.value == pytest.approx(truth["f1"], rel=0.02)

@@ -148,7 +148,7 @@ def test_calibrate_section(run_dirs):
     tables = {t.key: t for t in sec.tables}
     params = {row[0].text: row for row in tables["run1-parameters"].rows}
     f = params["f (chain–pan friction)"]
-    assert f[7].text == "resistance.chain_pan_friction" and f[4].text == "yes" and 1 <= float(f[5].text) < 1000
+    assert f[7].text == "resistance.chain_pan_friction" and f[4].text == "identified" and 1 <= float(f[5].text) < 1000
     lo, hi = (float(v) for v in f[2].text.split(" … "))
     assert lo < float(f[1].text) < hi and abs(float(f[1].text) / 0.32 - 1) < 0.02  # the log's true f = 0.32
     derived = {row[0].text: row for row in tables["run1-derived"].rows}
@@ -175,13 +175,13 @@ def test_calibrate_section_of_a_failed_fit_warns(run_dirs, tmp_path):
     doc = json.loads((bad / "calibration.json").read_text())
     doc.update(fit_ok=False, r2=0.12)
     for p in doc["parameters"]:
-        p.update(identifiable=False, reason="power fit failed (R² too low)")
+        p.update(identifiable=False, status="prior", reason="power fit failed (R² too low)")
     (bad / "calibration.json").write_text(json.dumps(doc))
     sec = build_report([bad], timestamp=False).sections[0]
     assert sec.warnings[0].startswith("no confident fit (R² = 0.120)")
     fit = {row[0].text: row[1] for row in sec.tables[2].rows}
     assert fit["confident fit"].flag == "over"
-    assert all(row[4].text.startswith("unidentifiable: power fit failed") for row in sec.tables[0].rows)
+    assert all(row[4].text.startswith("prior: power fit failed") for row in sec.tables[0].rows)
 
 
 def test_cycle_section(run_dirs):

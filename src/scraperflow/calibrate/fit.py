@@ -86,6 +86,9 @@ class LinearFit:
     singular_values : ndarray
         Of the scaled regressors, largest first [-].
     iterations : int
+    hold : Hold
+        The directions held at the prior (none: all of θ fitted); ``vif``, ``condition_number``
+        and ``singular_values`` are those of the free parameters.
     """
 
     theta: np.ndarray
@@ -97,6 +100,78 @@ class LinearFit:
     vif: np.ndarray
     singular_values: np.ndarray
     iterations: int
+    hold: "Hold | None" = None
+
+
+@dataclass(frozen=True)
+class Hold:
+    """What a reduced fit holds at the prior: θ = offset + basis u, u the free parameters.
+
+    Attributes
+    ----------
+    held : frozenset of str
+        Held parameters among ``lambda`` (κ = f1 λ₀: the lateral-pressure direction), ``f`` and
+        ``f1`` (f1 held implies κ held too).
+    prior : ndarray
+        θ₀ = (f, f1, κ) of the prior [-].
+
+    Notes
+    -----
+    λ held: κ = λ₀ f1, so the f1 column becomes φ_f1 + λ₀ φ_κ (f1 carries the coal weight and
+    the lateral pressure together). f1 held: f1 and κ at the prior. f held: f at the prior.
+    """
+
+    held: frozenset = frozenset()
+    prior: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def lambda_prior(self) -> float:
+        """λ₀ = κ₀/f1₀ [-]."""
+        return float(self.prior[2] / self.prior[1]) if self.prior[1] > 0 else 0.0
+
+    def free(self) -> tuple[int, ...]:
+        """Indices into θ of the free parameters (κ is never free when λ or f1 is held)."""
+        out = []
+        if "f" not in self.held:
+            out.append(0)
+        if "f1" not in self.held:
+            out.append(1)
+            if "lambda" not in self.held:
+                out.append(2)
+        return tuple(out)
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, b) with θ = b + A u [-]: A of shape (3, m)."""
+        free = self.free()
+        A = np.zeros((3, len(free)))
+        b = np.zeros(3)
+        for j, k in enumerate(free):
+            A[k, j] = 1.0
+        if "f" in self.held:
+            b[0] = self.prior[0]
+        if "f1" in self.held:
+            b[1], b[2] = self.prior[1], self.prior[2]
+        elif "lambda" in self.held:
+            A[2, free.index(1)] = self.lambda_prior
+        return A, b
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of u: those of the free θ (with λ held, f1 ≤ κ_max/λ₀ too)."""
+        free = self.free()
+        lo, hi = THETA_LOWER[list(free)].copy(), THETA_UPPER[list(free)].copy()
+        if "lambda" in self.held and "f1" not in self.held and self.lambda_prior > 0:
+            j = free.index(1)
+            hi[j] = min(hi[j], THETA_UPPER[2] / self.lambda_prior)
+        return lo, hi
+
+    def theta(self, u) -> np.ndarray:
+        """θ of the free parameters u [-]."""
+        A, b = self.basis()
+        return b + A @ np.asarray(u, float)
+
+    def free_of(self, theta) -> np.ndarray:
+        """u of θ (the free components) [-]."""
+        return np.asarray(theta, float)[list(self.free())]
 
 
 def _solve(jac, target, lower, upper) -> np.ndarray:
@@ -106,7 +181,8 @@ def _solve(jac, target, lower, upper) -> np.ndarray:
     return sol.x / scale
 
 
-def fit_power(p: MechParams, d: DrivenLoads, power_w, mask=None, *, theta0=None, max_iter: int = 20) -> LinearFit:
+def fit_power(p: MechParams, d: DrivenLoads, power_w, mask=None, *, theta0=None, max_iter: int = 20,
+              hold: Hold | None = None) -> LinearFit:
     """Fit θ = (f, f1, κ) by bounded linear least squares on the measured power.
 
     Parameters
@@ -120,6 +196,8 @@ def fit_power(p: MechParams, d: DrivenLoads, power_w, mask=None, *, theta0=None,
         Rows used in the fit (default all).
     theta0 : array_like, optional
         Start of the iteration (default the scenario's θ).
+    hold : Hold, optional
+        Directions held at the prior (default none: all of θ fitted).
 
     Notes
     -----
@@ -128,35 +206,53 @@ def fit_power(p: MechParams, d: DrivenLoads, power_w, mask=None, *, theta0=None,
     """
     y = np.asarray(power_w, dtype=float)
     sel = np.ones(y.size, bool) if mask is None else np.asarray(mask, bool)
+    hold = Hold(frozenset(), theta_of(p)) if hold is None else hold
+    A, _ = hold.basis()
+    lower, upper = hold.bounds()
     theta = np.clip(theta_of(p) if theta0 is None else np.asarray(theta0, float), THETA_LOWER, THETA_UPPER)
+    u = np.clip(hold.free_of(theta), lower, upper)
+    theta = hold.theta(u)
     it = 0
     for it in range(1, max_iter + 1):
-        jac = regressors(p, theta, d)
+        if A.shape[1] == 0:
+            break
+        jac = regressors(p, theta, d) @ A
         pred = predicted_power_w(p, theta, d)
-        new = _solve(jac[sel], (y - pred + jac @ theta)[sel], THETA_LOWER, THETA_UPPER)
-        done = np.max(np.abs(new - theta)) < 1e-10
-        theta = new
+        new = _solve(jac[sel], (y - pred + jac @ u)[sel], lower, upper)
+        done = np.max(np.abs(new - u)) < 1e-10
+        u = new
+        theta = hold.theta(u)
         if done:
             break
     jac = regressors(p, theta, d)
     pred = predicted_power_w(p, theta, d)
     res = y - pred
-    norms = np.linalg.norm(jac[sel], axis=0)
-    live = norms > 1e-12 * max(1.0, float(norms.max()))  # a zero regressor (e.g. no coal at all) identifies nothing
-    js = jac[sel] / np.where(live, norms, 1.0)
-    sv = np.linalg.svd(js * live, compute_uv=False)
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     vif = np.full(3, math.inf)
-    if live.any():
-        sub = js[:, live]
-        try:
-            vif[live] = np.diag(np.linalg.inv(sub.T @ sub))
-        except np.linalg.LinAlgError:
-            pass
+    cond, sv = math.inf, np.zeros(0)
+    ju = (jac @ A)[sel]
+    if ju.shape[1]:
+        norms = np.linalg.norm(ju, axis=0)
+        live = norms > 1e-12 * max(1.0, float(norms.max()))  # a zero regressor (e.g. no coal at all) identifies nothing
+        js = ju / np.where(live, norms, 1.0)
+        sv = np.linalg.svd(js * live, compute_uv=False)
+        cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+        vu = np.full(ju.shape[1], math.inf)
+        if live.any():
+            sub = js[:, live]
+            try:
+                vu[live] = np.diag(np.linalg.inv(sub.T @ sub))
+            except np.linalg.LinAlgError:
+                pass
+        free = hold.free()
+        for j, k in enumerate(free):
+            vif[k] = vu[j]
+        if "lambda" in hold.held and 1 in free:
+            vif[2] = vu[free.index(1)]  # κ = λ₀ f1 moves with f1
+    vif = np.where([k in hold.free() or (k == 2 and 1 in hold.free()) for k in range(3)], vif, np.nan)
     ss_tot = float(np.sum((y[sel] - y[sel].mean()) ** 2))
     r2 = 1.0 - float(np.sum(res[sel] ** 2)) / ss_tot if ss_tot > 0 else -math.inf
     return LinearFit(theta=theta, jacobian=jac, predicted_w=pred, residual_w=res, r2=r2, condition_number=cond,
-                     vif=vif, singular_values=sv, iterations=it)
+                     vif=vif, singular_values=sv, iterations=it, hold=hold)
 
 
 def lag1_autocorrelation(residual, segment) -> float:
@@ -243,18 +339,24 @@ def bootstrap_theta(fit: LinearFit, segment, mask, rng: np.random.Generator, n_b
     seg = np.asarray(segment)[sel]
     rho = lag1_autocorrelation(res, seg)
     length = block_length(res.size, rho)
-    jac = fit.jacobian[sel]
-    base = fit.predicted_w[sel] - jac @ fit.theta
+    hold = fit.hold if fit.hold is not None else Hold(frozenset(), fit.theta)
+    A, _ = hold.basis()
+    u_hat = hold.free_of(fit.theta)
+    jac = fit.jacobian[sel] @ A
+    reps = np.tile(fit.theta, (n_boot, 1))
+    if jac.shape[1] == 0:
+        return Bootstrap(replicates=reps, block_length=length, lag1=rho)
+    base = fit.predicted_w[sel] - jac @ u_hat
     scale = np.linalg.norm(jac, axis=0)
     scale[scale == 0] = 1.0
     js = jac / scale
-    lo, hi = THETA_LOWER * scale, THETA_UPPER * scale
+    lower, upper = hold.bounds()
+    lo, hi = lower * scale, upper * scale
     pinv = np.linalg.pinv(js)
-    reps = np.empty((n_boot, 3))
     for b in range(n_boot):
         target = fit.predicted_w[sel] + moving_block_resample(res, seg, length, rng) - base
         x = pinv @ target  # the unconstrained solution; the bounded one only where it leaves the box
         if np.any(x < lo) or np.any(x > hi):
             x = lsq_linear(js, target, bounds=(lo, hi), method="bvls").x
-        reps[b] = x / scale
+        reps[b] = hold.theta(x / scale)
     return Bootstrap(replicates=reps, block_length=length, lag1=rho)

@@ -18,17 +18,58 @@ from scraperflow.calibrate.run import CalibrationResult  # noqa: E402
 from scraperflow.io import OutputDir, write_csv, write_json, write_text  # noqa: E402
 from scraperflow.scenario_toml import scenario_to_toml  # noqa: E402
 
-FILES = ("calibration.json", "parameters.csv", "derived.csv", "calibrated_scenario.toml", "fit_series.csv",
-         "power_fit.png", "residuals.png", "energy_per_pass.png")
+FILES = ("calibration.json", "parameters.csv", "derived.csv", "energy_per_pass.csv", "calibrated_scenario.toml",
+         "fit_series.csv", "power_fit.png", "residuals.png", "energy_per_pass.png")
 _MAX_PLOT_POINTS = 20000
 
 
 def parameters_frame(r: CalibrationResult) -> pd.DataFrame:
-    """One row per parameter: value, 95 % interval, prior, identifiable, reason."""
-    return pd.DataFrame([{"parameter": e.name, "scenario_key": e.key, "value": e.value, "ci95_low": e.ci_low,
-                          "ci95_high": e.ci_high, "rel_half_width": e.rel_half_width,
+    """One row per parameter: value (the one written), 95 % interval, prior, status (identified, combined,
+    prior), identifiable, reason."""
+    return pd.DataFrame([{"parameter": e.name, "scenario_key": e.key, "value": e.value, "status": e.status,
+                          "ci95_low": e.ci_low, "ci95_high": e.ci_high, "rel_half_width": e.rel_half_width,
                           "variance_inflation": e.variance_inflation, "prior": e.prior,
                           "identifiable": e.identifiable, "reason": e.reason} for e in r.parameters])
+
+
+def passes_frame(r: CalibrationResult) -> pd.DataFrame:
+    """One row per pass: times, measured and predicted (fit, calibrated scenario) energy [kWh]."""
+    rows = []
+    for p in r.passes:
+        rows.append({"pass": p.index + 1, "direction": p.direction, "start_s": p.start_s, "end_s": p.end_s,
+                     "duration_s": p.end_s - p.start_s, "measured_kwh": p.measured_kwh,
+                     "predicted_kwh": p.predicted_kwh, "scenario_kwh": p.scenario_kwh,
+                     "difference": p.scenario_kwh / p.measured_kwh - 1 if p.measured_kwh > 0 else np.nan,
+                     "no_load_kwh": p.no_load_kwh})
+    return pd.DataFrame(rows)
+
+
+def toml_header(r: CalibrationResult, log_name: str) -> str:
+    """Comment lines of the calibrated scenario: every parameter with its label, the self-check."""
+    lines = [f"# calibrated to {log_name} by scraperflow calibrate (R² = {r.r2:.4f})",
+             "# parameters: identified = the log determines it; combined = fitted with a collinear partner held at "
+             "its prior (the value carries the combination the log fixes); prior = not fitted, the prior's value"]
+    for e in r.parameters:
+        if not e.key:
+            continue
+        ci = "" if not np.isfinite(e.ci_low) else f", 95 % [{e.ci_low:.4g}, {e.ci_high:.4g}]"
+        why = f": {e.reason}" if e.reason else ""
+        lines.append(f"#   {e.key} = {e.value:.6g}  {e.status}{ci}{why}")
+    if r.self_check is not None:
+        lines.append(f"# {r.self_check.describe()}")
+    return "\n".join(" ".join(ln.split()) if ln.startswith("#") else ln for ln in lines) + "\n"
+
+
+def annotate_toml(text: str, r: CalibrationResult) -> str:
+    """Append the status of each fitted parameter to its key's line in the TOML text."""
+    status = {e.key.split(".")[1]: e.status for e in r.parameters if e.key}
+    out = []
+    for line in text.splitlines():
+        key = line.split("=", 1)[0].strip() if "=" in line and not line.lstrip().startswith("#") else ""
+        if key in status:
+            line = f"{line}  # {status[key]}" if "#" not in line else f"{line}; calibration: {status[key]}"
+        out.append(line)
+    return "\n".join(out) + "\n"
 
 
 def derived_frame(r: CalibrationResult) -> pd.DataFrame:
@@ -58,6 +99,9 @@ def summary_dict(r: CalibrationResult, log_name: str, seed: int | None, settings
         "parameters": [e.__dict__ for e in r.parameters],
         "derived": [d.__dict__ for d in r.derived],
         "passes": [p.__dict__ for p in r.passes],
+        "held_at_prior": list(r.held),
+        "self_check": None if r.self_check is None else {**r.self_check.__dict__,
+                                                         "description": r.self_check.describe()},
         "transport": dict(r.transport),
         "messages": list(r.messages), "timings_s": r.timings_s,
         "calibrated_scenario": r.scenario.model_dump(mode="json"),
@@ -144,8 +188,13 @@ def write_outputs(r: CalibrationResult, out_dir: str | Path, *, log_name: str, s
                   header_comment=f"scraperflow calibrate: fitted parameters of {log_name}; 95 % moving-block "
                                  "bootstrap intervals; kappa = f1*lambda"
                                  + (f"; {r.transport['description']}" if r.transport else ""))
-        write_text(out.file("calibrated_scenario.toml"),
-                   f"# calibrated to {log_name} by scraperflow calibrate (R² = {r.r2:.4f})\n" + scenario_to_toml(r.scenario))
+        passed = r.self_check is None or r.self_check.passed
+        if passed:  # a scenario that does not reproduce the fit is not written
+            write_text(out.file("calibrated_scenario.toml"),
+                       toml_header(r, log_name) + annotate_toml(scenario_to_toml(r.scenario), r))
+        write_csv(out.file("energy_per_pass.csv"), passes_frame(r),
+                  header_comment=f"scraperflow calibrate: energy per pass of {log_name}: measured, predicted by the fit, "
+                                 "and by the calibrated scenario along the log's path (the self-check)")
         write_csv(out.file("fit_series.csv"), pd.DataFrame({
             "time_s": r.time_s, "segment": r.segment, "fitted": r.fitted, "measured_power_kw": r.measured_power_w / 1e3,
             "predicted_power_kw": r.predicted_power_w / 1e3,
@@ -154,7 +203,8 @@ def write_outputs(r: CalibrationResult, out_dir: str | Path, *, log_name: str, s
         write_csv(out.file("derived.csv"), derived_frame(r),
                   header_comment=f"scraperflow calibrate: no-load share of the energy and drive split of the power "
                                  f"of {log_name}; 95 % bootstrap intervals")
-        names += ["calibration.json", "parameters.csv", "derived.csv", "calibrated_scenario.toml", "fit_series.csv"]
+        names += ["calibration.json", "parameters.csv", "derived.csv", "energy_per_pass.csv",
+                  *(["calibrated_scenario.toml"] if passed else []), "fit_series.csv"]
         if figures:
             plot_power_fit(r, out.file("power_fit.png"))
             plot_residuals(r, out.file("residuals.png"))

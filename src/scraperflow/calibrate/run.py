@@ -21,9 +21,10 @@ from scraperflow.calibrate import fit as F
 from scraperflow.calibrate import shares as S
 from scraperflow.calibrate.drive import DrivenLoads, PathPiece, drive_path, pieces_from_samples
 from scraperflow.calibrate.log import MeasuredLog
-from scraperflow.errors import InputError
+from scraperflow.errors import InputError, ScraperflowError
 from scraperflow.params import CutParams, TransportModel
 from scraperflow.scenario import Scenario, scenario_from_dict
+from scraperflow.scenario_toml import scenario_to_toml
 
 #: cell width of the finite volumes while the speed ratio (ξ or β) is scanned on the delivered flow [m]
 XI_FIT_DX_M = 1.0
@@ -129,6 +130,63 @@ class ParameterEstimate:
     reason: str = ""
     rel_half_width: float = math.nan
     variance_inflation: float = math.nan
+    status: str = ""
+
+    def __post_init__(self):
+        if not self.status:
+            object.__setattr__(self, "status", IDENTIFIED if self.identifiable else PRIOR)
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
+
+
+#: the log determines the parameter by itself
+IDENTIFIED = "identified"
+#: fitted with a collinear partner held at its prior: the value carries the combination the log fixes
+COMBINED = "combined"
+#: not fitted: the prior's value is written
+PRIOR = "prior"
+STATUSES = (IDENTIFIED, COMBINED, PRIOR)
+#: largest relative difference between the calibrated scenario's energy along the log's path and the fit's [-]
+SELF_CHECK_LIMIT = 0.005
+
+
+@dataclass(frozen=True)
+class SelfCheck:
+    """The calibrated scenario run along the log's own path, against the fit (MODEL §15).
+
+    Attributes
+    ----------
+    fitted_kwh : float
+        ∫P(θ̂) dt of the fit over the fitted rows [kWh].
+    scenario_kwh : float
+        The same integral of the calibrated scenario (written TOML read back, finite volumes
+        along the log's pieces, resistance of §4 with the scenario's coefficients) [kWh].
+    measured_kwh : float
+        ∫P dt of the log over the fitted rows [kWh].
+    relative_difference : float
+        scenario_kwh/fitted_kwh − 1 [-].
+    limit : float
+        [-].
+    passed : bool
+    """
+
+    fitted_kwh: float
+    scenario_kwh: float
+    measured_kwh: float
+    relative_difference: float
+    limit: float
+    passed: bool
+
+    def describe(self) -> str:
+        """One line for the output."""
+        verdict = "passed" if self.passed else "FAILED"
+        return (f"self-check {verdict}: the calibrated scenario along the log's path takes {self.scenario_kwh:.2f} kWh, "
+                f"the fit {self.fitted_kwh:.2f} kWh ({100 * self.relative_difference:+.3f} %, limit "
+                f"±{100 * self.limit:.1f} %); measured {self.measured_kwh:.2f} kWh")
+
+
+class SelfCheckError(ScraperflowError):
+    """The calibrated scenario does not reproduce the fitted energy (exit code 1)."""
 
 
 @dataclass(frozen=True)
@@ -145,6 +203,8 @@ class PassEnergy:
         ∫P dt over the logged rows of the pass (trapezoid within segments) [kWh].
     no_load_kwh : float
         ∫P₀ dt, the predicted power of the empty conveyor at the same chain speeds [kWh].
+    scenario_kwh : float
+        The calibrated scenario's energy along the log's path over the pass (the self-check) [kWh].
     """
 
     index: int
@@ -154,6 +214,7 @@ class PassEnergy:
     measured_kwh: float
     predicted_kwh: float
     no_load_kwh: float = math.nan
+    scenario_kwh: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -185,7 +246,8 @@ class CalibrationResult:
     mae_w, mae_fraction : float
         Mean absolute error of the power on the fitted rows [W] and relative to the mean power [-].
     scenario : Scenario
-        The calibrated scenario (identifiable parameters replaced).
+        The calibrated scenario: the θ of the final fit (identified and combined parameters; the
+        held ones at the prior) and the fitted transport ratio.
     path_tolerance_m : float
         Tolerance the logged path was cut into pieces with [m].
     path_pieces : int
@@ -201,6 +263,10 @@ class CalibrationResult:
         The transport model the load history ran (``model``), its speed ratio's name and key
         (``parameter``, ``key``), whether it was fitted (``fitted``), the value used (``value``) and
         the parameters held at the scenario's values (``held``: key → value [kg/m]).
+    self_check : SelfCheck
+        The calibrated scenario along the log's path against the fit.
+    held : tuple of str
+        Parameters the final fit held at the prior (``lambda``, ``f1``, ``f``).
     """
 
     parameters: tuple
@@ -227,6 +293,8 @@ class CalibrationResult:
     derived: tuple = ()
     no_load_power_w: np.ndarray | None = None
     transport: dict = field(default_factory=dict)
+    self_check: SelfCheck | None = None
+    held: tuple = ()
 
     def derived_value(self, name: str):
         """The derived estimate ``name`` (e.g. ``no_load_share``, ``head_share``)."""
@@ -415,68 +483,206 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
     mask = np.ones(log.time_s.size, bool) if fit_until_s is None else log.time_s <= fit_until_s
     if mask.sum() < 20:
         raise InputError(f"--fit-until-s [s]: only {int(mask.sum())} rows to fit on; need ≥ 20")
-    lf = F.fit_power(p, d, log.power_w, mask)
+    lf, boot, est, held, fit_messages = fit_with_holds(p, d, log, mask, rng, n_boot)
+    fit_ok = all(e.reason != "power fit failed (R² too low)" for e in est)
+    messages += fit_messages
     timings["fit"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    boot = F.bootstrap_theta(lf, log.segment, mask, rng, n_boot=n_boot)
-    timings["bootstrap"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     reps = boot.replicates
     weights = S.energy_weights(log.time_s, log.segment, mask)
     no_load, p0_w = S.no_load_share(p, lf, d, reps, weights)
     split, split_messages = S.drive_split(log.drive_power_w, log.power_w, log.segment, mask, p, rng, n_boot=n_boot)
     timings["shares"] = time.perf_counter() - t0
-    lam_reps = np.where(reps[:, 1] > 0, reps[:, 2] / reps[:, 1], np.nan)
-    fit_ok = lf.r2 >= F.R2_LIMIT
-    if not fit_ok:
-        messages.append(f"R² = {lf.r2:.3f} < {F.R2_LIMIT}: the logged power does not follow this conveyor's "
-                        "model (another conveyor, wrong scenario, or no signal); no parameter is identified")
-    prior = F.theta_of(p)
-    est = []
-    spec = [("f", "resistance.chain_pan_friction", 0), ("f1", "resistance.coal_pan_friction", 1),
-            ("kappa", "", 2)]
-    for name, key, k in spec:
-        lo, hi = np.percentile(reps[:, k], [2.5, 97.5])
-        v = float(lf.theta[k])
-        reason = _unidentified(v, lo, hi, float(lf.vif[k]), fit_ok, at_bound=(v <= F.THETA_LOWER[k] + 1e-9
-                                                                           or v >= F.THETA_UPPER[k] - 1e-9))
-        est.append(ParameterEstimate(name, key, v, float(lo), float(hi), float(prior[k]), not reason, reason,
-                                     _rel_half(v, lo, hi), float(lf.vif[k])))
-    lam = float(lf.theta[2] / lf.theta[1])
-    lo, hi = np.nanpercentile(lam_reps, [2.5, 97.5])
-    reason = "" if est[1].identifiable and est[2].identifiable else "needs both f1 and κ = f1 λ identified"
-    if not reason and lam > 1.0:
-        reason = "λ = κ/f1 > 1, outside the admitted range [0, 1]"
-    est.append(ParameterEstimate("lambda", "resistance.lateral_pressure_coefficient", lam, float(lo), float(hi),
-                                 p.lateral_pressure_coefficient, not reason, reason, _rel_half(lam, lo, hi)))
     if ratio_est is not None:
         v, lo, hi, ident, why = ratio_est
         if not fit_ok:
             ident, why = False, "power fit failed (R² too low)"
-        est.append(ParameterEstimate(tp.name, tp.key, v, lo, hi, tp.prior, ident, why, _rel_half(v, lo, hi)))
+        est.append(ParameterEstimate(tp.name, tp.key, v if ident else tp.prior, lo, hi, tp.prior, ident, why,
+                                     _rel_half(v, lo, hi), status=IDENTIFIED if ident else PRIOR))
     transport = {"model": tp.model.value, "parameter": tp.name, "key": tp.key, "fitted": ratio_est is not None,
                  "value": float(ratio), "held": dict(tp.held), "description": tp.describe(ratio_est is not None)}
-    on_bound = [e.name for e in est[:3] if "bound" in e.reason]
-    if fit_ok and on_bound:
-        messages.append(f"{', '.join(on_bound)} sit(s) on the bound of the admitted range: the log may come from "
-                        "another conveyor, or the scenario's geometry, chain or drives do not match it")
-    for e in est:
-        if not e.identifiable and e.key:
-            messages.append(f"{e.name} ({e.key}) is unidentifiable from this log: {e.reason}; condition number of "
-                            f"the regressors {lf.condition_number:.3g}; the calibrated scenario keeps {e.prior:.4g}")
     messages += split_messages
     sel = mask
     mae = float(np.mean(np.abs(lf.residual_w[sel])))
+    cal = calibrated_scenario(scenario, est)
+    t0 = time.perf_counter()
+    check, scenario_w = self_check(cal, pieces, log, mask, lf.predicted_w)
+    timings["self_check"] = time.perf_counter() - t0
+    passes = tuple(dataclasses.replace(pe, scenario_kwh=sk) for pe, sk in zip(
+        _passes(pieces, log, lf.predicted_w, p0_w), _pass_energies_kwh(pieces, log, scenario_w)))
     result = CalibrationResult(
         parameters=tuple(est), r2=float(lf.r2), residual_lag1=boot.lag1, block_length=boot.block_length,
         n_boot=n_boot, condition_number=lf.condition_number, singular_values=tuple(float(s) for s in lf.singular_values),
         fit_ok=fit_ok, messages=tuple(messages), time_s=log.time_s, measured_power_w=log.power_w,
         predicted_power_w=lf.predicted_w, fitted=mask, segment=log.segment,
-        passes=_passes(pieces, log, lf.predicted_w, p0_w), mae_w=mae,
+        passes=passes, mae_w=mae,
         mae_fraction=mae / float(np.mean(log.power_w[sel])),
-        scenario=calibrated_scenario(scenario, est), path_tolerance_m=tol, path_pieces=len(pieces),
-        timings_s=timings, derived=(no_load, *split), no_load_power_w=p0_w, transport=transport)
+        scenario=cal, path_tolerance_m=tol, path_pieces=len(pieces),
+        timings_s=timings, derived=(no_load, *split), no_load_power_w=p0_w, transport=transport,
+        self_check=check, held=tuple(sorted(held)))
     return result
+
+
+#: symbol, scenario key and index into θ of the friction-type parameters
+_SPEC = (("f", "resistance.chain_pan_friction", 0), ("f1", "resistance.coal_pan_friction", 1), ("kappa", "", 2))
+_FAILED = "power fit failed (R² too low)"
+
+
+def _reasons(lf: F.LinearFit, reps: np.ndarray, fit_ok: bool) -> dict[str, str]:
+    """Why each free parameter of a fit is not identified ("" when it is); λ needs f1 and κ."""
+    out = {}
+    free = lf.hold.free() if lf.hold is not None else (0, 1, 2)
+    for name, _key, k in _SPEC:
+        if k not in free and not (k == 2 and 1 in free):
+            continue
+        lo, hi = np.percentile(reps[:, k], [2.5, 97.5])
+        v = float(lf.theta[k])
+        out[name] = _unidentified(v, lo, hi, float(lf.vif[k]), fit_ok,
+                                  at_bound=(v <= F.THETA_LOWER[k] + 1e-9 or v >= F.THETA_UPPER[k] - 1e-9))
+    if "kappa" in out and 2 in free:
+        lam = float(lf.theta[2] / lf.theta[1]) if lf.theta[1] > 0 else math.nan
+        why = "" if not out["f1"] and not out["kappa"] else "needs both f1 and κ = f1 λ identified"
+        if not why and lam > 1.0:
+            why = "λ = κ/f1 > 1, outside the admitted range [0, 1]"
+        out["lambda"] = why
+    return out
+
+
+def fit_with_holds(p, d: DrivenLoads, log: MeasuredLog, mask, rng: np.random.Generator, n_boot: int):
+    """Fit θ, holding at the prior what the log cannot identify, and label every parameter (MODEL §15).
+
+    Returns
+    -------
+    (fit, bootstrap, estimates, held, messages)
+
+    Notes
+    -----
+    First all of θ = (f, f1, κ) is fitted. When f1 and κ cannot be told apart (collinear
+    regressors, a bound, an interval wider than the value, λ > 1), λ is held at its prior
+    (κ = λ₀ f1) and the rest refitted: f1 then carries the coal weight and the lateral pressure
+    together, the combination the log fixes, and is labelled *combined*; λ is *prior*. A parameter
+    still not determined in the reduced fit (f1 with no coal on the conveyor, f) is held too. A
+    parameter the first fit identified and the final fit still determines is *identified*. With
+    R² < 0.5 everything is held (*prior*). The written θ is always the final fit's, so the
+    calibrated scenario reproduces the fitted power: a fitted member of a collinear pair is never
+    written beside prior values of the others.
+    """
+    y = log.power_w
+    prior = F.theta_of(p)
+    lf0 = F.fit_power(p, d, y, mask)
+    boot0 = F.bootstrap_theta(lf0, log.segment, mask, rng, n_boot=n_boot)
+    fit_ok = lf0.r2 >= F.R2_LIMIT
+    first = _reasons(lf0, boot0.replicates, fit_ok)
+    held: set[str] = set()
+    if not fit_ok:
+        held = {"f", "f1", "lambda"}
+    else:
+        if first["f1"] or first["kappa"] or first["lambda"]:
+            held.add("lambda")
+        if first["f"]:
+            held.add("f")
+    lf, boot, reasons = lf0, boot0, first
+    for _ in range(3):
+        if not held:
+            break
+        lf = F.fit_power(p, d, y, mask, hold=F.Hold(frozenset(held), prior))
+        boot = F.bootstrap_theta(lf, log.segment, mask, rng, n_boot=n_boot)
+        reasons = _reasons(lf, boot.replicates, fit_ok)
+        more = {n for n in ("f", "f1") if reasons.get(n)}
+        if not more - held:
+            break
+        held |= more
+    messages = []
+    reps = boot.replicates
+    est = []
+    lam0 = float(prior[2] / prior[1]) if prior[1] > 0 else 0.0
+    for name, key, k in _SPEC:
+        v = float(lf.theta[k])
+        if (name == "f" and "f" in held) or (name in ("f1", "kappa") and "f1" in held):
+            status = PRIOR
+            why = _FAILED if not fit_ok else first.get(name) or reasons.get(name) or "held at the prior"
+            lo = hi = math.nan
+        else:
+            lo, hi = (float(q) for q in np.percentile(reps[:, k], [2.5, 97.5]))
+            combined = bool(first.get(name)) or (name in ("f1", "kappa") and "lambda" in held)
+            status = COMBINED if combined else IDENTIFIED
+            if status == COMBINED and name == "f1" and "lambda" in held:
+                why = (f"fitted with λ held at its prior {lam0:.4g} (κ = f1 λ: {first.get('kappa') or first.get('lambda')}"
+                       f"), so f1 carries the coal weight and the lateral pressure together; 95 % interval given "
+                       f"λ = {lam0:.4g}")
+            elif status == COMBINED and name == "kappa":
+                why = f"κ = f1 λ with λ held at its prior {lam0:.4g}; 95 % interval given that λ"
+            elif status == COMBINED:
+                why = f"{first.get(name)} in the full fit; refitted with {', '.join(sorted(held))} held at the prior"
+            else:
+                why = ""
+        est.append(ParameterEstimate(name, key, v, lo, hi, float(prior[k]), status == IDENTIFIED, why,
+                                     _rel_half(v, lo, hi), float(lf.vif[k]) if status != PRIOR else math.nan,
+                                     status=status))
+    lam = float(lf.theta[2] / lf.theta[1]) if lf.theta[1] > 0 else p.lateral_pressure_coefficient
+    if "lambda" in held or "f1" in held:
+        why = _FAILED if not fit_ok else (first.get("lambda") or "held at the prior")
+        est.append(ParameterEstimate("lambda", "resistance.lateral_pressure_coefficient", lam, math.nan, math.nan,
+                                     p.lateral_pressure_coefficient, False, why, status=PRIOR))
+    else:
+        lam_reps = np.where(reps[:, 1] > 0, reps[:, 2] / reps[:, 1], np.nan)
+        lo, hi = np.nanpercentile(lam_reps, [2.5, 97.5])
+        est.append(ParameterEstimate("lambda", "resistance.lateral_pressure_coefficient", lam, float(lo), float(hi),
+                                     p.lateral_pressure_coefficient, True, "", _rel_half(lam, lo, hi),
+                                     status=IDENTIFIED))
+    if not fit_ok:
+        messages.append(f"R² = {lf0.r2:.3f} < {F.R2_LIMIT}: the logged power does not follow this conveyor's "
+                        "model (another conveyor, wrong scenario, or no signal); no parameter is identified, the "
+                        "calibrated scenario keeps the prior")
+    on_bound = [n for n in ("f", "f1", "kappa") if "bound" in first.get(n, "")]
+    if fit_ok and on_bound:
+        messages.append(f"{', '.join(on_bound)} sit(s) on the bound of the admitted range in the full fit: the log "
+                        "may come from another conveyor, or the scenario's geometry, chain or drives do not match it")
+    for e in est:
+        if e.status == PRIOR and e.key and fit_ok:
+            messages.append(f"{e.name} ({e.key}) is unidentifiable from this log: {e.reason}; condition number of "
+                            f"the regressors {lf0.condition_number:.3g}; held at the prior {e.prior:.4g} and the "
+                            "rest refitted")
+        elif e.status == COMBINED and e.key:
+            messages.append(f"{e.name} ({e.key}) = {e.value:.4g} is a combined estimate: {e.reason}")
+    return lf, boot, est, held, messages
+
+
+def path_power_w(scenario: Scenario, pieces: list[PathPiece], at_t_s) -> np.ndarray:
+    """Electrical input power of all drives of ``scenario`` along a logged path [W].
+
+    The finite volumes run along ``pieces`` with the scenario's own transport parameters
+    (:func:`~scraperflow.calibrate.drive.drive_path`), and the resistance of §4 takes the scenario's
+    coefficients as they are (no θ applied): what ``simulate`` would do along that path.
+    """
+    from scraperflow.mechanics import electrical_power_w, loop_resistances
+
+    c, p = cut_params(scenario), mech_params(scenario)
+    d = drive_path(pieces, c, p, at_t_s)
+    res = loop_resistances(p, d.bend_lo_m, d.bend_hi_m, d.loads)
+    return np.asarray(electrical_power_w(res.total_n, d.chain_speed_m_per_s, drive_efficiency=p.drive_efficiency))
+
+
+def self_check(calibrated: Scenario, pieces: list[PathPiece], log: MeasuredLog, mask, fitted_w):
+    """Run the calibrated scenario, as written to TOML and read back, along the log's path (MODEL §15).
+
+    Returns
+    -------
+    (SelfCheck, power_w)
+        The energies over the fitted rows and the scenario's power at the log times [W].
+    """
+    import tomllib
+
+    back = scenario_from_dict(tomllib.loads(scenario_to_toml(calibrated)))
+    power = path_power_w(back, pieces, log.time_s)
+    w = S.energy_weights(log.time_s, log.segment, mask)
+    e_fit, e_sc, e_meas = (float(w @ np.asarray(v, float)) / 3.6e6 for v in (fitted_w, power, log.power_w))
+    rel = e_sc / e_fit - 1.0 if e_fit > 0 else math.inf
+    return SelfCheck(e_fit, e_sc, e_meas, rel, SELF_CHECK_LIMIT, bool(abs(rel) <= SELF_CHECK_LIMIT)), power
+
+
+def _pass_energies_kwh(pieces, log: MeasuredLog, power_w) -> list[float]:
+    return [pe.predicted_kwh for pe in _passes(pieces, log, power_w, power_w)]
 
 
 def _rel_half(value, lo, hi) -> float:
@@ -498,10 +704,11 @@ def _unidentified(value, lo, hi, vif, fit_ok, at_bound) -> str:
 
 
 def calibrated_scenario(scenario: Scenario, estimates) -> Scenario:
-    """The scenario with every identifiable estimate written to its key; the others unchanged."""
+    """The scenario with the θ of the final fit written to its keys (identified and combined values; the
+    held ones are the prior's, so the written set is the one the fit found together)."""
     data = scenario.model_dump()
     for e in estimates:
-        if e.key and e.identifiable:
+        if e.key and e.status in (IDENTIFIED, COMBINED):
             sec, key = e.key.split(".")
             data[sec][key] = float(e.value)
     data["name"] = f"{scenario.name} (calibrated)"

@@ -103,21 +103,45 @@ def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_u
                           settings=settings)
     t_out = time.perf_counter() - t0
     _report(result, log, out_dir, names, {"read": t_read, **result.timings_s, "outputs": t_out})
+    if result.self_check is not None and not result.self_check.passed:
+        from scraperflow.calibrate.run import SelfCheckError
+
+        raise SelfCheckError(f"calibrate: {result.self_check.describe()}: the calibrated scenario does not reproduce "
+                             "the fit, so calibrated_scenario.toml was not written (this is a bug; the other outputs "
+                             f"are in {out_dir}/)")
 
 
 def _report(result, log, out_dir, names, timings):
+    import math
+
     from rich.table import Table
 
     con = _ui.console()
     if not con.is_terminal:  # piped: do not squeeze the scenario keys into 80 columns
         con = _ui.console(width=130)
     tab = Table(title=f"scraperflow calibrate — {log.source}", header_style="bold")
-    for col in ("parameter", "scenario key", "value", "95 % interval", "±", "prior", "identifiable"):
+    for col in ("parameter", "scenario key", "value", "95 % interval", "±", "prior", "status"):
         tab.add_column(col)
+    style = {"identified": "{}", "combined": "[bold yellow]{}[/]", "prior": "[bold red]{}[/]"}
     for e in result.parameters:
-        tab.add_row(e.name, e.key or "(f1·λ)", f"{e.value:.4g}", f"[{e.ci_low:.4g}, {e.ci_high:.4g}]",
-                    _pct(e.rel_half_width), f"{e.prior:.4g}", "yes" if e.identifiable else "[bold red]unidentifiable[/]")
+        ci = f"[{e.ci_low:.4g}, {e.ci_high:.4g}]" if math.isfinite(e.ci_low) else "— (held)"
+        tab.add_row(e.name, e.key or "(f1·λ)", f"{e.value:.4g}", ci, _pct(e.rel_half_width), f"{e.prior:.4g}",
+                    style[e.status].format(e.status))
     con.print(tab)
+    con.print("status: identified = the log determines it; combined = fitted with a collinear partner held at its "
+              "prior (interval given that prior); prior = not fitted. The calibrated scenario carries the values "
+              "of this table.")
+    if result.passes:
+        pt = Table(title="energy per pass", header_style="bold")
+        for col in ("pass", "direction", "start [min]", "duration [min]", "measured [kWh]", "fit [kWh]",
+                    "calibrated scenario [kWh]", "difference [%]"):
+            pt.add_column(col)
+        for p in result.passes:
+            diff = 100 * (p.scenario_kwh / p.measured_kwh - 1) if p.measured_kwh > 0 else math.nan
+            pt.add_row(str(p.index + 1), "→ head" if p.direction == 1 else "→ tail", f"{p.start_s / 60:.1f}",
+                       f"{(p.end_s - p.start_s) / 60:.1f}", f"{p.measured_kwh:.2f}", f"{p.predicted_kwh:.2f}",
+                       f"{p.scenario_kwh:.2f}", f"{diff:+.2f}")
+        con.print(pt)
     if result.derived:
         der = Table(title="derived from the fit", header_style="bold")
         for col in ("quantity", "value [-]", "95 % interval [-]", "source"):
@@ -137,6 +161,8 @@ def _report(result, log, out_dir, names, timings):
         con.print(f"[bold yellow]warning[/] {m}")
     if not result.fit_ok:
         con.print("[bold red]no confident fit[/]: the calibrated scenario keeps the prior values")
+    if result.self_check is not None:
+        con.print(("" if result.self_check.passed else "[bold red]error[/] ") + result.self_check.describe())
     con.print("time \\[s]: " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
     con.print(f"wrote {out_dir}/: {', '.join(names)}")
 

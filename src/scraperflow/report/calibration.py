@@ -39,17 +39,19 @@ def _half(p: dict) -> str:
 def parameters_table(key: str, params: list[dict]) -> Table:
     rows = []
     for p in params:
-        ident = bool(p.get("identifiable"))
-        status = "yes" if ident else f"unidentifiable: {p.get('reason', '')}"
+        label = p.get("status") or ("identified" if p.get("identifiable") else "prior")  # older folders: no status
+        status = label + (f": {p.get('reason')}" if p.get("reason") else "")
         rows.append([Cell(SYMBOLS.get(p.get("name"), str(p.get("name")))), Cell(fmt(p.get("value"))),
                      Cell(f"{fmt(p.get('ci_low'))} … {fmt(p.get('ci_high'))}"), Cell(_half(p)), Cell(status),
                      Cell(fmt(p.get("variance_inflation"), 3)), Cell(fmt(p.get("prior"))),
                      Cell(p.get("key") or "(derived: f1·λ)")])
     # the values first: on a phone the table scrolls, and the scenario key is the least read column
     return Table(key, "Fitted parameters (95 % moving-block bootstrap intervals)",
-                 ["parameter", "value [-]", "95 % interval [-]", "± [% of value]", "identifiable",
+                 ["parameter", "value [-]", "95 % interval [-]", "± [% of value]", "status",
                   "variance inflation [-]", "prior [-]", "scenario key"], rows,
-                 note="Only identifiable parameters are written to calibrated_scenario.toml; the others keep the prior. "
+                 note="Status: identified = the log determines it; combined = fitted with a collinear partner held at "
+                      "its prior (the value carries the combination the log fixes; its interval is given that prior); "
+                      "prior = not fitted. calibrated_scenario.toml carries exactly these values. "
                       "Variance inflation of a regressor among the others (unit-norm columns): 1 = orthogonal, "
                       "> 1000 = unidentifiable.")
 
@@ -86,6 +88,14 @@ def fit_table(key: str, doc: dict) -> Table:
              ["rows (fitted) / segments", f"{doc.get('rows', '—')} ({doc.get('rows_fitted', '—')}) / "
                                           f"{doc.get('segments', '—')}", "-"],
              ["path pieces (tolerance)", f"{doc.get('path_pieces', '—')} ({fmt(doc.get('path_tolerance_m'))} m)", "-, m"]]
+    chk = doc.get("self_check")
+    if chk:
+        passed = bool(chk.get("passed"))
+        rows.append(["self-check: calibrated scenario along the log's path vs the fit",
+                     Cell(f"{fmt(chk.get('scenario_kwh'), fixed=2)} vs {fmt(chk.get('fitted_kwh'), fixed=2)} kWh "
+                          f"({100 * _num(chk.get('relative_difference')):+.3f} %, limit ±"
+                          f"{100 * _num(chk.get('limit')):.1f} %): {'passed' if passed else 'FAILED'}",
+                          "ok" if passed else "over"), "kWh"])
     ok = bool(doc.get("fit_ok"))
     rows.append(["confident fit", Cell("yes" if ok else "no (R² below 0.5)", "ok" if ok else "over"), "-"])
     return Table(key, "Fit statistics and identifiability", ["statistic", "value", "unit"], rows)
@@ -96,16 +106,21 @@ def passes_table(key: str, passes: list[dict], fit_until_s=None) -> Table:
     for p in passes:
         meas, pred = _num(p.get("measured_kwh")), _num(p.get("predicted_kwh"))
         diff = 100 * (pred / meas - 1) if meas > 0 else math.nan
+        sc = _num(p.get("scenario_kwh"))
+        sdiff = 100 * (sc / meas - 1) if meas > 0 and math.isfinite(sc) else math.nan
         rows.append([Cell(str(int(p.get("index", 0)) + 1)), Cell("→ head" if p.get("direction") == 1 else "→ tail"),
                      Cell(fmt(_num(p.get("start_s")) / 60, fixed=1)), Cell(fmt(_num(p.get("end_s")) / 60, fixed=1)),
                      Cell(fmt(meas, fixed=1)), Cell(fmt(pred, fixed=1)),
                      Cell("—" if math.isnan(diff) else f"{diff:+.2f}".replace("-", "−")),
+                     Cell("—" if math.isnan(sc) else fmt(sc, fixed=1)),
+                     Cell("—" if math.isnan(sdiff) else f"{sdiff:+.2f}".replace("-", "−")),
                      Cell(fmt(p.get("no_load_kwh"), fixed=1))])
     return Table(key, "Energy per pass, measured vs predicted",
-                 ["pass", "direction", "start [min]", "end [min]", "measured [kWh]", "predicted [kWh]",
-                  "difference [%]", "no-load part [kWh]"], rows,
+                 ["pass", "direction", "start [min]", "end [min]", "measured [kWh]", "fit [kWh]",
+                  "difference [%]", "calibrated scenario [kWh]", "difference [%]", "no-load part [kWh]"], rows,
                  note="A pass is a run of log rows in one direction of travel; energies by the trapezoid rule "
-                      "within gap-free segments."
+                      "within gap-free segments. 'calibrated scenario': calibrated_scenario.toml read back and run "
+                      "along the log's path (the self-check)."
                       + ("" if fit_until_s is None else f" Rows after {fmt(fit_until_s)} s are held out: predicted, "
                                                         "not fitted."))
 

@@ -1,0 +1,169 @@
+"""Write what you fit (MODEL §15, issue 19): one-pass logs with collinear f1 and κ.
+
+At one operating point (and on a trough filled to the lateral-height cap) f1 ∫M dx and κ ∫h² dx
+are collinear: the log fixes their combination, not each. The calibration holds λ at its prior and
+refits f1 (labelled *combined*), so the calibrated scenario reproduces the log's energy, and on
+held-out passes of the same face it is never further from the truth than the prior. The self-check
+runs the written scenario along the log's path; writing the prior f1 beside a fitted f fails it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from scraperflow.calibrate import run as R
+from scraperflow.calibrate import shares as S
+from scraperflow.calibrate.log import read_log
+from scraperflow.calibrate.run import calibrate, log_pieces, path_power_w
+from scraperflow.calibrate.synth import SynthSettings, synthesize, synthetic_path
+from scraperflow.scenario import load_scenario, scenario_from_dict
+
+
+def _face(length_m, speeds, resistance=None):
+    data = load_scenario(None).model_dump()
+    data["face"]["length_m"] = length_m
+    data["face"]["snake_length_m"] = 30.0
+    data["numerics"]["grid_dx_m"] = 0.45
+    data["speeds"].update(zip(("haulage_speed_m_per_min", "chain_speed_m_per_min", "drum_speed_r_per_min"), speeds))
+    data["resistance"].update(resistance or {})
+    return scenario_from_dict(data)
+
+
+def _theta(s):
+    r = s.resistance
+    return [r.chain_pan_friction, r.coal_pan_friction, r.coal_pan_friction * r.lateral_pressure_coefficient]
+
+
+def _one_pass(vq, vj, **kw):
+    return SynthSettings(passes=1, pieces_per_pass=(1, 1), haulage_m_per_min=(vq, vq), chain_m_per_min=(vj, vj), **kw)
+
+
+def _pass_energy_kwh(scenario, vq, vj):
+    pieces = synthetic_path(scenario, _one_pass(vq, vj), np.random.default_rng(0))
+    t = np.linspace(pieces[0].t0_s, pieces[-1].t1_s, 3001)
+    return float(np.trapezoid(path_power_w(scenario, pieces, t), t)) / 3.6e6
+
+
+def _log(tmp_path, truth, seed=19, noise_kw=12.0):
+    sp = truth.speeds
+    st = _one_pass(sp.haulage_speed_m_per_min, sp.chain_speed_m_per_min, dt_s=1.0, noise_kw=noise_kw, gaps=0)
+    frame, _ = synthesize(truth, st, np.random.default_rng(seed), theta_true=_theta(truth))
+    frame.to_csv(tmp_path / "one.csv", index=False)
+    return read_log(tmp_path / "one.csv")
+
+
+#: (truth, prior, held-out operating points (haulage, chain) [m/min]): another face at another operating point
+#: (frictions not the defaults, λ not the prior's), and the overloaded case study (trough at the lateral-height cap)
+FACES = {
+    "250 m face, 4.5/60": (_face(250.0, (4.5, 60.0, 30.0), {"chain_pan_friction": 0.40, "coal_pan_friction": 0.38}),
+                           _face(250.0, (4.5, 60.0, 30.0)), [(3.0, 40.0), (7.0, 50.0)]),
+    "250 m face, λ not the prior's": (_face(250.0, (4.5, 60.0, 30.0), {
+        "chain_pan_friction": 0.40, "coal_pan_friction": 0.38, "lateral_pressure_coefficient": 0.5}),
+        _face(250.0, (4.5, 60.0, 30.0)), [(3.0, 40.0), (7.0, 50.0)]),
+    "overloaded case study": (_face(340.0, (6.0, 40.0, 35.0), {"coal_pan_friction": 0.55}),
+                              _face(340.0, (6.0, 40.0, 35.0)), [(4.0, 40.0), (8.0, 50.0)]),
+}
+
+
+@pytest.mark.parametrize("name", list(FACES))
+def test_one_pass_collinear_log_writes_the_combination_it_fits(tmp_path, name):
+    truth, prior, held_out = FACES[name]
+    log = _log(tmp_path, truth)
+    r = calibrate(log, prior, rng=np.random.default_rng(0), n_boot=100)
+    st = {e.name: e.status for e in r.parameters}
+    assert st == {"f": "identified", "f1": "combined", "kappa": "combined", "lambda": "prior"}, r.parameters
+    res = r.scenario.resistance
+    # the written scenario is the fit: f1 fitted (not the prior), λ the prior, f fitted
+    assert res.coal_pan_friction == pytest.approx(r.parameter("f1").value, rel=1e-12)
+    assert res.coal_pan_friction != pytest.approx(prior.resistance.coal_pan_friction, rel=1e-3)
+    assert res.lateral_pressure_coefficient == prior.resistance.lateral_pressure_coefficient
+    assert res.chain_pan_friction == pytest.approx(r.parameter("f").value, rel=1e-12)
+    assert r.self_check.passed and abs(r.self_check.relative_difference) <= 0.005
+    # the calibrated scenario reproduces the log's energy within 1 %
+    assert abs(r.self_check.scenario_kwh / r.self_check.measured_kwh - 1) < 0.01
+    for p in r.passes:
+        assert abs(p.scenario_kwh / p.measured_kwh - 1) < 0.01
+    # held-out passes of the same face: never further from the truth than the prior. With λ held at a prior that
+    # is not the truth, f1 carries the combination at the log's load level, so another load level is off by a
+    # little (measured +0.44 % at 7/50 m/min, where the prior happens to be +0.01 %): allowed the self-check's 0.5 %
+    slack = 0.0 if truth.resistance.lateral_pressure_coefficient == prior.resistance.lateral_pressure_coefficient \
+        else 0.005
+    for vq, vj in held_out:
+        e_true, e_prior, e_cal = (_pass_energy_kwh(s, vq, vj) for s in (truth, prior, r.scenario))
+        assert abs(e_cal / e_true - 1) <= abs(e_prior / e_true - 1) + slack, (vq, vj, e_true, e_prior, e_cal)
+        assert abs(e_cal / e_true - 1) < 0.01, (vq, vj)
+
+
+def test_prior_f1_beside_a_fitted_f_fails_the_self_check_and_exits_1(tmp_path, monkeypatch):
+    """The old behaviour (only the identified f written, f1 and λ left at the prior) is what the self-check is for."""
+    truth, prior, _ = FACES["overloaded case study"]
+    log = _log(tmp_path, truth)
+
+    def identified_only(scenario, estimates):
+        data = scenario.model_dump()
+        for e in estimates:
+            if e.key and e.status == "identified":
+                sec, key = e.key.split(".")
+                data[sec][key] = float(e.value)
+        return scenario_from_dict(data)
+
+    monkeypatch.setattr(R, "calibrated_scenario", identified_only)
+    r = calibrate(log, prior, rng=np.random.default_rng(0), n_boot=100)
+    assert not r.self_check.passed and abs(r.self_check.relative_difference) > 0.05
+    from scraperflow.cli import main
+    from scraperflow.scenario_toml import scenario_to_toml
+
+    (tmp_path / "prior.toml").write_text(scenario_to_toml(prior))
+
+    res = CliRunner().invoke(main, ["calibrate", str(tmp_path / "one.csv"), str(tmp_path / "prior.toml"), "--out",
+                                    str(tmp_path / "out"), "--no-figures", "--bootstrap", "100"])
+    assert res.exit_code == 1, res.output
+    assert "self-check FAILED" in res.output and "calibrated_scenario.toml was not written" in res.output
+    assert not (tmp_path / "out" / "calibrated_scenario.toml").exists()
+    assert (tmp_path / "out" / "energy_per_pass.csv").exists()
+
+
+def test_every_output_labels_every_parameter(tmp_path):
+    import json
+
+    import pandas as pd
+
+    from scraperflow.cli import main
+    from scraperflow.scenario_toml import scenario_to_toml
+
+    truth, prior, _ = FACES["250 m face, 4.5/60"]
+    _log(tmp_path, truth)
+    (tmp_path / "prior.toml").write_text(scenario_to_toml(prior))
+    res = CliRunner().invoke(main, ["calibrate", str(tmp_path / "one.csv"), str(tmp_path / "prior.toml"), "--out",
+                                    str(tmp_path / "out"), "--no-figures", "--bootstrap", "100"])
+    assert res.exit_code == 0, res.output
+    out = tmp_path / "out"
+    doc = json.loads((out / "calibration.json").read_text())
+    assert {p["name"]: p["status"] for p in doc["parameters"]} == {
+        "f": "identified", "f1": "combined", "kappa": "combined", "lambda": "prior"}
+    assert doc["self_check"]["passed"] and doc["held_at_prior"] == ["lambda"]
+    csv = pd.read_csv(out / "parameters.csv", comment="#")
+    assert list(csv["status"]) == ["identified", "combined", "combined", "prior"]
+    passes = pd.read_csv(out / "energy_per_pass.csv", comment="#")
+    assert len(passes) == 1 and abs(passes["scenario_kwh"][0] / passes["measured_kwh"][0] - 1) < 0.01
+    toml = (out / "calibrated_scenario.toml").read_text()
+    assert "coal_pan_friction = " in toml and "# combined" in toml
+    assert "lateral_pressure_coefficient = 0.35  # prior" in toml
+    assert "# resistance.chain_pan_friction = " in toml and "self-check passed" in toml
+    loaded = load_scenario(out / "calibrated_scenario.toml")
+    assert loaded.resistance.coal_pan_friction == pytest.approx(doc["parameters"][1]["value"], rel=1e-12)
+    assert "combined" in res.output and "self-check passed" in res.output
+
+
+def test_the_fit_energy_is_the_log_energy_weights(tmp_path):
+    """Energies over fitted rows use the trapezoid weights within segments (the self-check's integral)."""
+    truth, prior, _ = FACES["250 m face, 4.5/60"]
+    log = _log(tmp_path, truth, noise_kw=0.0)
+    r = calibrate(log, prior, rng=np.random.default_rng(0), n_boot=50)
+    w = S.energy_weights(log.time_s, log.segment, r.fitted)
+    pieces = log_pieces(log, 1.0, tolerance_m=r.path_tolerance_m)
+    e_truth = float(w @ path_power_w(truth, pieces, log.time_s)) / 3.6e6
+    assert r.self_check.measured_kwh == pytest.approx(e_truth, rel=1e-4)  # noise-free: the log is the truth
+    assert r.self_check.scenario_kwh == pytest.approx(e_truth, rel=1e-3)

@@ -173,3 +173,12 @@ def lump_params(s: Scenario) -> LumpParams:
         collapse_angle_rad=math.radians(s.lump.collapse_angle_deg),
         lump_multiplier=s.lump.lump_multiplier,
     )
+
+
+def drive_train(s: Scenario) -> "DriveTrain":
+    """The drive train and supply of ``s`` (``drives.motor_pole_pairs`` … ``drives.motor_power_factor``)."""
+    from scraperflow.params import DriveTrain
+
+    d = s.drives
+    radius = d.sprocket_radius_m if d.sprocket_radius_m is not None else mech_params(s).sprocket_diameter_m / 2.0
+    return DriveTrain(d.motor_pole_pairs, d.gear_ratio, radius, d.motor_voltage_v, d.motor_power_factor)

@@ -259,3 +259,31 @@ class LumpParams:
     vane_helix_angle_rad: float  # p
     collapse_angle_rad: float  # ψ
     lump_multiplier: float  # X
+
+
+@dataclass(frozen=True)
+class DriveTrain:
+    """Drive train and supply of the conveyor, as far as the scenario gives them (None: not given).
+
+    Attributes
+    ----------
+    pole_pairs : int or None
+        p [-].
+    gear_ratio : float or None
+        i, motor speed / sprocket speed [-].
+    sprocket_radius_m : float
+        r [m] (default D/2).
+    voltage_v, power_factor : float or None
+        U line-to-line [V], cos φ [-].
+
+    Notes
+    -----
+    Chain speed of a VFD output frequency f (slip neglected): v_j = f/p · 2π r / i [m/s].
+    Electrical input of a motor current I: P = √3 U I cos φ [W].
+    """
+
+    pole_pairs: int | None
+    gear_ratio: float | None
+    sprocket_radius_m: float
+    voltage_v: float | None
+    power_factor: float | None

@@ -94,6 +94,7 @@ _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
     ("_kn", "kN"),
     ("_kw", "kW"),
     ("_min", "min"),
+    ("_v", "V"),
     ("_m", "m"),
     ("_s", "s"),
 )
@@ -260,6 +261,13 @@ class Drives(_Section):
     spare_power_coefficient: float = Field(1.2, ge=1.0, le=1.5)
     drive_split: DriveSplit = _mode(DriveSplit, DriveSplit.SHARED)
     spare_power_in_energy: bool = Field(False, description="paper: energy multiplied by the spare-power coefficient")
+    # drive train and supply, for logs of VFD frequency and motor current (docs/calibration.md); unset: not known
+    motor_pole_pairs: int | None = Field(None, ge=1, le=12, description="p: synchronous speed f/p [r/s]")
+    gear_ratio: float | None = Field(None, ge=1, le=500, description="i: motor speed / sprocket speed")
+    sprocket_radius_m: float | None = Field(None, gt=0.05, le=1.0, description="r: chain travel per sprocket "
+                                            "radian; unset: half the sprocket pitch diameter D")
+    motor_voltage_v: float | None = Field(None, gt=0, le=20000, description="U, line-to-line, for P = sqrt(3) U I cos phi")
+    motor_power_factor: float | None = Field(None, gt=0, le=1, description="cos phi, for P = sqrt(3) U I cos phi")
 
     @model_validator(mode="after")
     def _head_le_total(self):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -79,6 +79,7 @@ class MeasuredLog:
     gap_limit_s: float
     dropped_rows: int
     source: str
+    conversions: dict = field(default_factory=dict)
 
     @property
     def n_segments(self) -> int:
@@ -122,7 +123,48 @@ def _check_plausible(column: str, values: np.ndarray) -> None:
                                f"(|value| ≤ {bound:g} {unit}); {bad.size} such row(s)")
 
 
-def read_log(path: str | Path, *, gap_limit_s: float | None = None) -> MeasuredLog:
+_CURRENT = re.compile(r"^current_(?P<drive>[a-z0-9_]+)_a$")
+_VOLTAGE = re.compile(r"^voltage(?:_(?P<drive>[a-z0-9_]+))?_v$")
+_PF = re.compile(r"^power_factor(?:_(?P<drive>[a-z0-9_]+))?$")
+
+
+def _implicit_tag_map(frame: pd.DataFrame):
+    """A wide log with ISO timestamps, motor currents or a VFD frequency: the tag map its column names imply."""
+    from scraperflow.calibrate.historian import Tag, TagMap
+
+    cols = list(frame.columns)
+    if not ("timestamp" in cols or "vfd_frequency_hz" in cols or any(_CURRENT.match(c) for c in cols)):
+        return None
+    tags = []
+    if "shearer_position_m" in cols:
+        tags.append(Tag("shearer_position_m", "shearer_position", "", "m"))
+    if "vfd_frequency_hz" in cols:
+        tags.append(Tag("vfd_frequency_hz", "chain_speed", "", "Hz"))
+    elif "chain_speed_m_per_min" in cols:
+        tags.append(Tag("chain_speed_m_per_min", "chain_speed", "", "m/min"))
+    for c, q, u in (("haulage_speed_m_per_min", "haulage_speed", "m/min"), ("delivered_t_per_h", "delivered", "t/h")):
+        if c in cols:
+            tags.append(Tag(c, q, "", u))
+    currents = [c for c in cols if _CURRENT.match(c)]
+    if currents:
+        tags += [Tag(c, "current", _CURRENT.match(c)["drive"], "A") for c in currents]
+        tags += [Tag(c, "voltage", _VOLTAGE.match(c)["drive"] or "", "V") for c in cols if _VOLTAGE.match(c)]
+        tags += [Tag(c, "power_factor", _PF.match(c)["drive"] or "", "-") for c in cols if _PF.match(c)]
+    else:
+        tags += [Tag(c, "power", _DRIVE.match(c)["drive"] if _DRIVE.match(c) else "", "kW") for c in cols
+                 if c == "power_kw" or _DRIVE.match(c)]
+    if not any(t.quantity == "shearer_position" for t in tags):
+        raise LogError("shearer_position_m", f"missing column (columns found: {', '.join(cols)})")
+    if not any(t.quantity in ("power", "current") for t in tags):
+        raise LogError("power_kw", "missing column: give power_kw, power_<drive>_kw or current_<drive>_a")
+    iso = "timestamp" in cols
+    if not iso and "time_s" not in cols:
+        raise LogError("time_s", f"missing column (or an ISO 8601 timestamp column; columns found: {', '.join(cols)})")
+    return TagMap("wide", "timestamp" if iso else "time_s", "", "", "iso8601" if iso else "s", tuple(tags),
+                  source="(the log's column names)")
+
+
+def read_log(path: str | Path, *, gap_limit_s: float | None = None, tag_map=None, drive_train=None) -> MeasuredLog:
     """Read a drive log and check it.
 
     Parameters
@@ -131,6 +173,15 @@ def read_log(path: str | Path, *, gap_limit_s: float | None = None) -> MeasuredL
         CSV (``#`` comment lines allowed) or Parquet (``.parquet``).
     gap_limit_s : float, optional
         Gaps longer than this split segments [s]; default max(10 s, 10 × median step).
+    tag_map : str, Path or TagMap, optional
+        A historian export (long or wide) and the tag map naming its tags
+        (:mod:`scraperflow.calibrate.historian`). Without one, a wide log with a ``timestamp``
+        (ISO 8601), ``current_<drive>_a`` (with ``voltage[_<drive>]_v``, ``power_factor[_<drive>]``
+        or the scenario's keys) or ``vfd_frequency_hz`` column is read through the tag map its
+        column names imply.
+    drive_train : DriveTrain, optional
+        The scenario's drive train and supply (``scraperflow.adapter.drive_train``), for
+        frequencies and currents.
 
     Raises
     ------
@@ -138,9 +189,20 @@ def read_log(path: str | Path, *, gap_limit_s: float | None = None) -> MeasuredL
         Missing column, non-numeric value, a value beyond :data:`PLAUSIBLE_MAX`, non-monotone
         time, too few rows, constant power.
     """
+    from scraperflow.calibrate.historian import TagMap, load_tag_map, wide_frame
+    from scraperflow.params import DriveTrain
+
     path = Path(path)
     frame = _read_table(path)
     frame.columns = [str(c).strip() for c in frame.columns]
+    tm = load_tag_map(tag_map) if isinstance(tag_map, (str, Path)) else tag_map
+    if tm is None:
+        tm = _implicit_tag_map(frame)
+    conversions = {}
+    if tm is not None:
+        assert isinstance(tm, TagMap)
+        train = drive_train if drive_train is not None else DriveTrain(None, None, 0.0, None, None)
+        frame, conversions = wide_frame(frame, tm, train)
     for col in ("time_s", "shearer_position_m"):
         if col not in frame.columns:
             raise LogError(col, f"missing column (columns found: {', '.join(frame.columns) or 'none'})")
@@ -199,4 +261,4 @@ def read_log(path: str | Path, *, gap_limit_s: float | None = None) -> MeasuredL
         time_s=t, shearer_position_m=x, chain_speed_m_per_s=None if cs is None else cs / 60.0,
         haulage_speed_m_per_s=v_q, power_w=p_kw * 1e3, drive_power_w={k: v * 1e3 for k, v in drive_kw.items()},
         delivered_kg_per_s=None if deliv is None else deliv / 3.6, segment=segment, gap_limit_s=limit,
-        dropped_rows=dropped, source=path.name)
+        dropped_rows=dropped, source=path.name, conversions=conversions)

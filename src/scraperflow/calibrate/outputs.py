@@ -33,13 +33,16 @@ def parameters_frame(r: CalibrationResult) -> pd.DataFrame:
 
 
 def passes_frame(r: CalibrationResult) -> pd.DataFrame:
-    """One row per pass: times, measured and predicted (fit, calibrated scenario) energy [kWh]."""
+    """One row per stage (pass MG→TG / TG→MG, BIDI or partial; stop): times, coal [t], measured and predicted
+    (fit, calibrated scenario) energy [kWh] and kWh/t."""
     rows = []
     for p in r.passes:
-        rows.append({"pass": p.index + 1, "direction": p.direction, "start_s": p.start_s, "end_s": p.end_s,
-                     "duration_s": p.end_s - p.start_s, "measured_kwh": p.measured_kwh,
-                     "predicted_kwh": p.predicted_kwh, "scenario_kwh": p.scenario_kwh,
+        rows.append({"stage": p.index + 1, "kind": p.kind, "pattern": p.pattern, "direction": p.direction,
+                     "start_s": p.start_s, "end_s": p.end_s, "duration_s": p.duration_s, "coal_t": p.coal_t,
+                     "measured_kwh": p.measured_kwh, "predicted_kwh": p.predicted_kwh,
+                     "scenario_kwh": p.scenario_kwh,
                      "difference": p.scenario_kwh / p.measured_kwh - 1 if p.measured_kwh > 0 else np.nan,
+                     "measured_kwh_per_t": p.measured_kwh_per_t, "predicted_kwh_per_t": p.predicted_kwh_per_t,
                      "no_load_kwh": p.no_load_kwh})
     return pd.DataFrame(rows)
 
@@ -98,7 +101,8 @@ def summary_dict(r: CalibrationResult, log_name: str, seed: int | None, settings
         "rows": int(r.time_s.size), "rows_fitted": int(r.fitted.sum()), "segments": int(r.segment.max()) + 1,
         "parameters": [e.__dict__ for e in r.parameters],
         "derived": [d.__dict__ for d in r.derived],
-        "passes": [p.__dict__ for p in r.passes],
+        "passes": [{**p.__dict__, "duration_s": p.duration_s, "measured_kwh_per_t": p.measured_kwh_per_t,
+                    "predicted_kwh_per_t": p.predicted_kwh_per_t} for p in r.passes],
         "held_at_prior": list(r.held),
         "self_check": None if r.self_check is None else {**r.self_check.__dict__,
                                                          "description": r.self_check.describe()},
@@ -168,8 +172,9 @@ def plot_energy_per_pass(r: CalibrationResult, path: Path) -> None:
     if np.all(np.isfinite(empty)):
         ax.bar(idx + 0.2, empty, 0.4, label="predicted, no-load part", color="none", edgecolor="k", hatch="//",
                lw=0.6)
-    ax.set_xticks(idx, [f"{p.index + 1} ({'→head' if p.direction == 1 else '→tail'})" for p in r.passes])
-    ax.set_xlabel("pass (direction of travel)")
+    ax.set_xticks(idx, [f"{p.index + 1} {p.kind or ('TG→MG' if p.direction == 1 else 'MG→TG')}" for p in r.passes],
+                  rotation=45 if len(r.passes) > 6 else 0, fontsize=8 if len(r.passes) > 6 else None)
+    ax.set_xlabel("stage (pass direction, or stop)")
     ax.set_ylabel("energy [kWh]")
     ax.set_title("energy per pass, measured vs predicted")
     ax.legend()

@@ -205,6 +205,10 @@ class PassEnergy:
         ∫P₀ dt, the predicted power of the empty conveyor at the same chain speeds [kWh].
     scenario_kwh : float
         The calibrated scenario's energy along the log's path over the pass (the self-check) [kWh].
+    kind, pattern : str
+        ``MG→TG``, ``TG→MG`` or ``stop``; ``BIDI``, ``partial`` or "" (:mod:`scraperflow.calibrate.segment`).
+    coal_t : float
+        Coal cut in the stage [t].
     """
 
     index: int
@@ -215,6 +219,23 @@ class PassEnergy:
     predicted_kwh: float
     no_load_kwh: float = math.nan
     scenario_kwh: float = math.nan
+    kind: str = ""
+    pattern: str = ""
+    coal_t: float = math.nan
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    @property
+    def measured_kwh_per_t(self) -> float:
+        """Measured specific energy [kWh/t] (NaN without coal)."""
+        return self.measured_kwh / self.coal_t if self.coal_t > 0 else math.nan
+
+    @property
+    def predicted_kwh_per_t(self) -> float:
+        """Specific energy of the calibrated scenario along the log's path [kWh/t]."""
+        return self.scenario_kwh / self.coal_t if self.coal_t > 0 else math.nan
 
 
 @dataclass(frozen=True)
@@ -347,25 +368,27 @@ def log_pieces(log: MeasuredLog, chain_speed_m_per_s: float, *, tolerance_m: flo
     return pieces_from_samples(log.time_s, log.shearer_position_m, vj, tolerance_m=tolerance_m)
 
 
-def _passes(pieces: list[PathPiece], log: MeasuredLog, predicted_w, no_load_w) -> tuple[PassEnergy, ...]:
+def _passes(pieces: list[PathPiece], log: MeasuredLog, predicted_w, no_load_w, c: CutParams
+            ) -> tuple[PassEnergy, ...]:
+    """Energy per stage (passes named MG→TG / TG→MG, BIDI, stops: :func:`scraperflow.calibrate.segment.segment`)."""
+    from scraperflow.calibrate.segment import segment
+
     t = log.time_s
-    sigma = np.ones(t.size, int)
-    for pc in pieces:
-        sigma[(t >= pc.t0_s) & (t <= pc.t1_s)] = pc.direction
-    change = np.flatnonzero(np.diff(sigma) != 0) + 1
-    bounds = np.concatenate([[0], change, [t.size]])
+    stages = segment(pieces, c)
+    starts = np.array([st.t0_s for st in stages])
+    which = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(stages) - 1)
     out = []
-    for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
-        idx = np.arange(a, b)
+    for k, st in enumerate(stages):
+        idx = np.flatnonzero(which == k)
         meas = pred = empty = 0.0
-        for s in np.unique(log.segment[idx]):
-            j = idx[log.segment[idx] == s]
+        for sg in np.unique(log.segment[idx]):
+            j = idx[log.segment[idx] == sg]
             if j.size > 1:
                 meas += float(np.trapezoid(log.power_w[j], t[j]))
                 pred += float(np.trapezoid(predicted_w[j], t[j]))
                 empty += float(np.trapezoid(no_load_w[j], t[j]))
-        out.append(PassEnergy(k, int(sigma[a]), float(t[a]), float(t[b - 1]), meas / 3.6e6, pred / 3.6e6,
-                              empty / 3.6e6))
+        out.append(PassEnergy(k, st.direction, float(st.t0_s), float(st.t1_s), meas / 3.6e6, pred / 3.6e6,
+                              empty / 3.6e6, kind=st.kind, pattern=st.pattern, coal_t=st.coal_kg / 1e3))
     return tuple(out)
 
 
@@ -509,7 +532,7 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
     check, scenario_w = self_check(cal, pieces, log, mask, lf.predicted_w)
     timings["self_check"] = time.perf_counter() - t0
     passes = tuple(dataclasses.replace(pe, scenario_kwh=sk) for pe, sk in zip(
-        _passes(pieces, log, lf.predicted_w, p0_w), _pass_energies_kwh(pieces, log, scenario_w)))
+        _passes(pieces, log, lf.predicted_w, p0_w, c), _pass_energies_kwh(pieces, log, scenario_w, c)))
     result = CalibrationResult(
         parameters=tuple(est), r2=float(lf.r2), residual_lag1=boot.lag1, block_length=boot.block_length,
         n_boot=n_boot, condition_number=lf.condition_number, singular_values=tuple(float(s) for s in lf.singular_values),
@@ -681,8 +704,8 @@ def self_check(calibrated: Scenario, pieces: list[PathPiece], log: MeasuredLog, 
     return SelfCheck(e_fit, e_sc, e_meas, rel, SELF_CHECK_LIMIT, bool(abs(rel) <= SELF_CHECK_LIMIT)), power
 
 
-def _pass_energies_kwh(pieces, log: MeasuredLog, power_w) -> list[float]:
-    return [pe.predicted_kwh for pe in _passes(pieces, log, power_w, power_w)]
+def _pass_energies_kwh(pieces, log: MeasuredLog, power_w, c) -> list[float]:
+    return [pe.predicted_kwh for pe in _passes(pieces, log, power_w, power_w, c)]
 
 
 def _rel_half(value, lo, hi) -> float:

@@ -199,3 +199,92 @@ def synthesize(scenario: Scenario, settings: SynthSettings, rng: np.random.Gener
     truth = {"f": float(theta[0]), "f1": float(theta[1]), "kappa": float(theta[2]),
              "lambda": float(theta[2] / theta[1]), tp.name: ratio}
     return frame, truth
+
+
+#: tags of the long-format export written by :func:`long_format` (a 3-drive AFC: two maingate motors, one tailgate)
+LONG_TAGS = {"shearer": "SHR.POS.SHIELD", "frequency": "AFC.VFD.FOUT", "voltage": "AFC.BUS.U",
+             "current": {"head1": "AFC.MG1.I", "head2": "AFC.MG2.I", "tail": "AFC.TG1.I"}}
+
+
+def long_format(frame: pd.DataFrame, scenario: Scenario, rng: np.random.Generator, *,
+                start: str = "2026-03-02T06:00:00+10:00", shield_width_m: float = 1.75, shield_at_tail: float = 1.0,
+                voltage_v: float = 3300.0) -> tuple[pd.DataFrame, str]:
+    """A synthetic log as a historian exports it: rows (timestamp, tag, value) and the tag map TOML.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        A log of :func:`synthesize` (``time_s``, ``shearer_position_m``, ``chain_speed_m_per_min``,
+        ``power_kw`` or ``power_head_kw``/``power_tail_kw``).
+    scenario : Scenario
+        Must give ``drives.motor_pole_pairs``, ``drives.gear_ratio`` and ``drives.motor_power_factor``
+        (the VFD frequency and the motor currents are computed back from them).
+    start : str
+        ISO 8601 time of the first sample, with its time zone.
+    shield_width_m, shield_at_tail : float
+        x = (n − n0) w_shield [m], n0 [-]; the shield number is logged to 0.01.
+    voltage_v : float
+        Bus voltage [V]; logged every 30 s with 0.5 % noise.
+
+    Notes
+    -----
+    Motor currents I = P_group/(n_motors √3 U cos φ) per motor (the head group shared by its two
+    motors, the power the scenario's 2-of-3 split when only ``power_kw`` is given); the VFD output
+    frequency f = v_j p i/(2π r); the shearer position and the frequency are sampled 0.3 s after the
+    currents (each tag at its own times).
+    """
+    from scraperflow.adapter import drive_train
+
+    tr = drive_train(scenario)
+    missing = [k for k, v in (("drives.motor_pole_pairs", tr.pole_pairs), ("drives.gear_ratio", tr.gear_ratio),
+                              ("drives.motor_power_factor", tr.power_factor)) if v is None]
+    if missing:
+        raise UnsupportedSettingError(missing[0], "a long-format log with motor currents and a VFD frequency needs "
+                                      f"{', '.join(missing)} in the scenario")
+    t = frame["time_s"].to_numpy(float)
+    t0 = pd.Timestamp(start)
+    stamp = (lambda s: (t0 + pd.to_timedelta(s, unit="s")).map(lambda x: x.isoformat(timespec="milliseconds")))
+    if "power_head_kw" in frame:
+        head_kw, tail_kw = frame["power_head_kw"].to_numpy(float), frame["power_tail_kw"].to_numpy(float)
+    else:
+        p = mech_params(scenario)
+        total = frame["power_kw"].to_numpy(float)
+        head_kw, tail_kw = total * p.head_drive_count / p.drive_count, total * (1 - p.head_drive_count / p.drive_count)
+    t_u = np.arange(t[0], t[-1] + 30.0, 30.0)
+    u = voltage_v * (1 + rng.normal(0, 0.005, t_u.size))
+    u_at = np.interp(t, t_u, u)
+    amps = 1e3 / (np.sqrt(3) * u_at * tr.power_factor)
+    cur = {"head1": head_kw / 2 * amps, "head2": head_kw / 2 * amps, "tail": tail_kw * amps}
+    f_hz = frame["chain_speed_m_per_min"].to_numpy(float) / 60.0 * tr.pole_pairs * tr.gear_ratio / (
+        2 * np.pi * tr.sprocket_radius_m)
+    later = np.minimum(t + 0.3, t[-1])  # position and frequency are sampled 0.3 s after the currents
+    f_hz = np.interp(later, t, f_hz)
+    shield = np.interp(later, t, frame["shearer_position_m"].to_numpy(float)) / shield_width_m + shield_at_tail
+    parts = [pd.DataFrame({"timestamp": stamp(t), "tag": LONG_TAGS["current"][k], "value": np.round(v, 2)})
+             for k, v in cur.items()]
+    parts.append(pd.DataFrame({"timestamp": stamp(later), "tag": LONG_TAGS["shearer"], "value": np.round(shield, 2)}))
+    parts.append(pd.DataFrame({"timestamp": stamp(later), "tag": LONG_TAGS["frequency"], "value": np.round(f_hz, 3)}))
+    parts.append(pd.DataFrame({"timestamp": stamp(t_u), "tag": LONG_TAGS["voltage"], "value": np.round(u, 1)}))
+    long = pd.concat(parts, ignore_index=True)
+    long["_t"] = np.concatenate([t, t, t, later, later, t_u])
+    long = long.sort_values(["_t", "tag"], kind="stable").drop(columns="_t").reset_index(drop=True)
+    long = long[np.isfinite(long["value"])]
+    cur_lines = "\n".join(f'"{tag}" = {{ quantity = "current_{k}", unit = "A" }}'
+                          for k, tag in LONG_TAGS["current"].items())
+    tag_map = f'''# tag map of a historian export (scraperflow calibrate --tag-map): which tag is what, and its unit
+layout = "long"
+timestamp_column = "timestamp"
+tag_column = "tag"
+value_column = "value"
+
+[shearer]
+shield_width_m = {shield_width_m:g}   # x = (n - n0) * w_shield
+shield_at_tail = {shield_at_tail:g}   # n0: the shield number at x = 0 (the tailgate end)
+
+[tags]
+"{LONG_TAGS['shearer']}" = {{ quantity = "shearer_position", unit = "shield" }}
+"{LONG_TAGS['frequency']}" = {{ quantity = "chain_speed", unit = "Hz" }}
+"{LONG_TAGS['voltage']}" = {{ quantity = "voltage", unit = "V" }}
+{cur_lines}
+'''
+    return long, tag_map

@@ -36,6 +36,9 @@ def _theta_option(value, name):
 @click.option("--path-tolerance-m", type=float, default=None, metavar="M",
               help="Largest deviation of a logged position from its straight path piece [m] "
                    "(default max(0.01 m, 4 × the estimated position noise)).")
+@click.option("--tag-map", "tag_map", type=click.Path(dir_okay=False, path_type=Path), default=None, metavar="TOML",
+              help="Which tag (or column) of a historian export is which quantity, and its unit "
+                   "(docs/calibration.md, 'Logs as mines keep them').")
 @click.option("--no-figures", is_flag=True, default=False, help="Skip the PNG figures.")
 @click.option("--synthesize", "synth_out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               metavar="OUT.csv", help="Write a synthetic log from the model (the first argument is then the scenario).")
@@ -46,6 +49,10 @@ def _theta_option(value, name):
 @click.option("--gaps", type=click.IntRange(0, 100), default=2, show_default=True, help="--synthesize: logging gaps.")
 @click.option("--delivered/--no-delivered", default=False, help="--synthesize: add delivered_t_per_h.")
 @click.option("--per-drive", is_flag=True, default=False, help="--synthesize: power_head_kw/power_tail_kw columns.")
+@click.option("--long-format", is_flag=True, default=False,
+              help="--synthesize: a historian export (timestamp, tag, value) with motor currents, a VFD frequency and "
+                   "a shield number, and its tag map OUT.tags.toml (needs drives.motor_pole_pairs, drives.gear_ratio, "
+                   "drives.motor_power_factor).")
 @click.option("--pieces-per-pass", type=click.IntRange(1, 20), nargs=2, default=(2, 3), show_default=True,
               metavar="MIN MAX", help="--synthesize: fewest and most haulage-speed pieces of a pass.")
 @click.option("--haulage-range", type=float, nargs=2, default=(4.0, 9.0), show_default=True, metavar="MIN MAX",
@@ -58,8 +65,8 @@ def _theta_option(value, name):
 @click.option("--true-beta", type=float, default=None,
               help="--synthesize: true surcharge speed ratio β [-] (flight_spill scenarios; M* and δ the scenario's).")
 def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_until_s, fit_transport,
-              path_tolerance_m, no_figures, synth_out, passes, noise_kw, noise_phi, dt_s, gaps, delivered, per_drive,
-              pieces_per_pass, haulage_range, true_f, true_f1, true_lambda, true_xi, true_beta):
+              path_tolerance_m, tag_map, no_figures, synth_out, passes, noise_kw, noise_phi, dt_s, gaps, delivered, per_drive,
+              long_format, pieces_per_pass, haulage_range, true_f, true_f1, true_lambda, true_xi, true_beta):
     """Calibrate SCENARIO_FILE (default: the case study) to the drive log LOG_FILE (CSV or Parquet)."""
     import time
 
@@ -76,7 +83,7 @@ def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_u
         _synthesize(load_scenario(log_file), synth_out, seed=seed, passes=passes, noise_kw=noise_kw,
                     noise_phi=noise_phi, dt_s=dt_s, gaps=gaps, delivered=delivered, per_drive=per_drive,
                     truth=(true_f, true_f1, true_lambda), xi=true_xi, beta=true_beta, pieces=tuple(pieces_per_pass),
-                    haulage=tuple(haulage_range))
+                    haulage=tuple(haulage_range), long_format=long_format)
         return
     if log_file is None:
         raise InputError("calibrate: give a LOG_FILE (or --synthesize OUT.csv)")
@@ -86,10 +93,12 @@ def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_u
     from scraperflow.calibrate.outputs import write_outputs
     from scraperflow.calibrate.run import calibrate as run_calibration
 
-    t0 = time.perf_counter()
-    log = read_log(log_file, gap_limit_s=gap_limit_s)
-    t_read = time.perf_counter() - t0
+    from scraperflow.adapter import drive_train
+
     scenario = load_scenario(scenario_file)
+    t0 = time.perf_counter()
+    log = read_log(log_file, gap_limit_s=gap_limit_s, tag_map=tag_map, drive_train=drive_train(scenario))
+    t_read = time.perf_counter() - t0
     result = run_calibration(log, scenario, rng=np.random.default_rng(seed), n_boot=n_boot, fit_until_s=fit_until_s,
                              fit_transport=fit_transport, tolerance_m=path_tolerance_m)
     t0 = time.perf_counter()
@@ -98,7 +107,8 @@ def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_u
                 "dropped_rows": log.dropped_rows, "fit_until_s": fit_until_s,
                 "fit_transport": bool(fit_transport) if fit_transport is not None else log.delivered_kg_per_s is not None,
                 "transport_model": scenario.coal.transport_model.value,
-                "path_tolerance_m": path_tolerance_m}
+                "path_tolerance_m": path_tolerance_m, "tag_map": str(tag_map) if tag_map else None,
+                "conversions": dict(log.conversions)}
     names = write_outputs(result, out_dir, log_name=Path(log_file).name, seed=seed, figures=not no_figures,
                           settings=settings)
     t_out = time.perf_counter() - t0
@@ -132,15 +142,17 @@ def _report(result, log, out_dir, names, timings):
               "prior (interval given that prior); prior = not fitted. The calibrated scenario carries the values "
               "of this table.")
     if result.passes:
-        pt = Table(title="energy per pass", header_style="bold")
-        for col in ("pass", "direction", "start [min]", "duration [min]", "measured [kWh]", "fit [kWh]",
-                    "calibrated scenario [kWh]", "difference [%]"):
+        pt = Table(title="energy per pass and stop", header_style="bold")
+        for col in ("stage", "kind", "start [min]", "duration [min]", "coal [t]", "measured [kWh]", "fit [kWh]",
+                    "calibrated scenario [kWh]", "difference [%]", "measured [kWh/t]", "predicted [kWh/t]"):
             pt.add_column(col)
         for p in result.passes:
             diff = 100 * (p.scenario_kwh / p.measured_kwh - 1) if p.measured_kwh > 0 else math.nan
-            pt.add_row(str(p.index + 1), "→ head" if p.direction == 1 else "→ tail", f"{p.start_s / 60:.1f}",
-                       f"{(p.end_s - p.start_s) / 60:.1f}", f"{p.measured_kwh:.2f}", f"{p.predicted_kwh:.2f}",
-                       f"{p.scenario_kwh:.2f}", f"{diff:+.2f}")
+            kind = p.kind + (f" {p.pattern}" if p.pattern else "")
+            spec = (lambda v: "—" if not math.isfinite(v) else f"{v:.3f}")
+            pt.add_row(str(p.index + 1), kind, f"{p.start_s / 60:.1f}", f"{p.duration_s / 60:.1f}",
+                       f"{p.coal_t:.0f}", f"{p.measured_kwh:.2f}", f"{p.predicted_kwh:.2f}", f"{p.scenario_kwh:.2f}",
+                       f"{diff:+.2f}", spec(p.measured_kwh_per_t), spec(p.predicted_kwh_per_t))
         con.print(pt)
     if result.derived:
         der = Table(title="derived from the fit", header_style="bold")
@@ -157,6 +169,9 @@ def _report(result, log, out_dir, names, timings):
               f"path: {result.path_pieces} pieces at tolerance {result.path_tolerance_m:.3g} m")
     if result.transport:
         con.print(result.transport["description"])
+    for k, v in log.conversions.items():
+        if v and k not in ("layout", "tag_map"):
+            con.print(f"{k.replace('_', ' ')}: {v}")
     for m in result.messages:
         con.print(f"[bold yellow]warning[/] {m}")
     if not result.fit_ok:
@@ -176,7 +191,7 @@ def _pct(x) -> str:
 
 
 def _synthesize(scenario, out_path: Path, *, seed, passes, noise_kw, noise_phi, dt_s, gaps, delivered, per_drive,
-                truth, xi, beta=None, pieces=(2, 3), haulage=(4.0, 9.0)):
+                truth, xi, beta=None, pieces=(2, 3), haulage=(4.0, 9.0), long_format=False):
     import numpy as np
 
     from scraperflow.adapter import mech_params
@@ -212,6 +227,25 @@ def _synthesize(scenario, out_path: Path, *, seed, passes, noise_kw, noise_phi, 
     frame, tr = synthesize(scenario, settings, np.random.default_rng(seed), theta_true=[f, f1, f1 * lam], xi_true=xi,
                            beta_true=beta)
     truth_text = ", ".join(f"{k} = {v:.6g}" for k, v in tr.items())
+    if long_format:
+        from scraperflow.calibrate.synth import long_format as to_long
+        from scraperflow.io import write_text
+
+        if out_path.suffix.lower() in (".parquet", ".pq"):
+            raise InputError("--long-format: write a .csv (the tag map goes beside it as OUT.tags.toml)")
+        frame, tag_map = to_long(frame, scenario, np.random.default_rng(seed + 1))
+        tags_path = out_path.with_suffix(".tags.toml")
+        try:
+            write_csv(out_path, frame, header_comment=f"synthetic historian export of scenario {scenario.name}, seed "
+                                                      f"{seed}; true parameters: {truth_text}; noise AR(1) "
+                                                      f"{noise_kw:g} kW, phi {noise_phi:g}; tag map {tags_path.name}")
+            write_text(tags_path, tag_map)
+        except OSError as err:
+            from scraperflow.io import OutputWriteError
+
+            raise OutputWriteError(f"--synthesize: cannot write {out_path}: {err.strerror or err}") from None
+        _ui.echo(f"wrote {out_path} ({len(frame)} rows, long format) and {tags_path}; true {truth_text}")
+        return
     try:
         if out_path.suffix.lower() in (".parquet", ".pq"):
             from scraperflow.io import atomic_path

@@ -108,17 +108,25 @@ def passes_table(key: str, passes: list[dict], fit_until_s=None) -> Table:
         diff = 100 * (pred / meas - 1) if meas > 0 else math.nan
         sc = _num(p.get("scenario_kwh"))
         sdiff = 100 * (sc / meas - 1) if meas > 0 and math.isfinite(sc) else math.nan
-        rows.append([Cell(str(int(p.get("index", 0)) + 1)), Cell("→ head" if p.get("direction") == 1 else "→ tail"),
+        kind = p.get("kind") or ("TG→MG" if p.get("direction") == 1 else "MG→TG")
+        kind += f" {p['pattern']}" if p.get("pattern") else ""
+        coal = _num(p.get("coal_t"))
+        rows.append([Cell(str(int(p.get("index", 0)) + 1)), Cell(kind),
                      Cell(fmt(_num(p.get("start_s")) / 60, fixed=1)), Cell(fmt(_num(p.get("end_s")) / 60, fixed=1)),
                      Cell(fmt(meas, fixed=1)), Cell(fmt(pred, fixed=1)),
                      Cell("—" if math.isnan(diff) else f"{diff:+.2f}".replace("-", "−")),
                      Cell("—" if math.isnan(sc) else fmt(sc, fixed=1)),
                      Cell("—" if math.isnan(sdiff) else f"{sdiff:+.2f}".replace("-", "−")),
+                     Cell("—" if not math.isfinite(coal) else fmt(coal, fixed=0)),
+                     Cell("—" if not (coal > 0) else fmt(meas / coal, fixed=3)),
+                     Cell("—" if not (coal > 0 and math.isfinite(sc)) else fmt(sc / coal, fixed=3)),
                      Cell(fmt(p.get("no_load_kwh"), fixed=1))])
     return Table(key, "Energy per pass, measured vs predicted",
-                 ["pass", "direction", "start [min]", "end [min]", "measured [kWh]", "fit [kWh]",
-                  "difference [%]", "calibrated scenario [kWh]", "difference [%]", "no-load part [kWh]"], rows,
-                 note="A pass is a run of log rows in one direction of travel; energies by the trapezoid rule "
+                 ["stage", "kind", "start [min]", "end [min]", "measured [kWh]", "fit [kWh]",
+                  "difference [%]", "calibrated scenario [kWh]", "difference [%]", "coal [t]", "measured [kWh/t]",
+                  "predicted [kWh/t]", "no-load part [kWh]"], rows,
+                 note="Passes MG→TG (towards the tailgate) and TG→MG, BIDI = the halves of a bidirectional cycle, "
+                      "partial = less than 80 % of the face, stop = the shearer standing ≥ 2 min; energies by the trapezoid rule "
                       "within gap-free segments. 'calibrated scenario': calibrated_scenario.toml read back and run "
                       "along the log's path (the self-check)."
                       + ("" if fit_until_s is None else f" Rows after {fmt(fit_until_s)} s are held out: predicted, "

@@ -175,3 +175,26 @@ def test_tag_map_refuses_unknown_quantities(tmp_path):
     (tmp_path / "t.toml").write_text('[tags]\n"X" = { quantity = "torque", unit = "Nm" }\n')
     with pytest.raises(TagError, match="unknown quantity 'torque'"):
         load_tag_map(tmp_path / "t.toml")
+
+
+def test_shipped_shift_example_calibrates_end_to_end(tmp_path):
+    """examples/logs/shift_long.csv (written by --synthesize --long-format, seed 7: f 0.32, f1 0.52, λ 0.45 on the
+    200 m face of examples/logs/shift_face.toml), read through its tag map."""
+    import json
+    from pathlib import Path
+
+    ex = Path(__file__).resolve().parents[2] / "examples" / "logs"
+    assert (ex / "shift_long.csv").stat().st_size < 2e6
+    res = CliRunner().invoke(main, ["calibrate", str(ex / "shift_long.csv"), str(ex / "shift_face.toml"),
+                                    "--tag-map", str(ex / "shift_long.tags.toml"), "--out", str(tmp_path / "o"),
+                                    "--no-figures", "--bootstrap", "200"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads((tmp_path / "o" / "calibration.json").read_text())
+    par = {p["name"]: p for p in doc["parameters"]}
+    for k, v in {"f": 0.32, "f1": 0.52, "kappa": 0.234, "lambda": 0.45}.items():
+        assert par[k]["status"] == "identified" and par[k]["ci_low"] <= v <= par[k]["ci_high"], par[k]
+    assert abs(par["f"]["value"] / 0.32 - 1) < 0.02 and abs(par["f1"]["value"] / 0.52 - 1) < 0.02
+    assert [p["kind"] for p in doc["passes"]] == ["MG→TG", "TG→MG", "MG→TG", "TG→MG"]
+    assert all(p["pattern"] == "BIDI" and abs(p["scenario_kwh"] / p["measured_kwh"] - 1) < 0.01
+               for p in doc["passes"])
+    assert doc["self_check"]["passed"]

@@ -198,3 +198,35 @@ def test_shipped_shift_example_calibrates_end_to_end(tmp_path):
     assert all(p["pattern"] == "BIDI" and abs(p["scenario_kwh"] / p["measured_kwh"] - 1) < 0.01
                for p in doc["passes"])
     assert doc["self_check"]["passed"]
+
+
+def test_integer_shield_numbers_are_smoothed_not_a_staircase(export, tmp_path):
+    """Whole shield numbers (1.75 m steps) as many shearers log them: the path is rebuilt from the change times,
+    so it neither stops at every shield nor creeps through a stop, and the calibration is as good as with metres."""
+    from scraperflow.calibrate.historian import smooth_staircase
+    from scraperflow.calibrate.run import calibrate, log_pieces
+
+    tmp, s, frame, truth = export
+    long = pd.read_csv(tmp / "long.csv", comment="#")
+    pos = long["tag"] == "SHR.POS.SHIELD"
+    long.loc[pos, "value"] = np.round(long.loc[pos, "value"])
+    long.to_csv(tmp_path / "int.csv", index=False)
+    log = read_log(tmp_path / "int.csv", tag_map=tmp / "tags.toml", drive_train=drive_train(s))
+    assert "smoothed" in log.conversions["shearer_position"]
+    ok = frame["power_head_kw"].notna().to_numpy().copy()
+    ok[0] = False
+    x_true = frame["shearer_position_m"].to_numpy()[ok]
+    assert np.max(np.abs(log.shearer_position_m - x_true)) < 0.75 * 1.75  # within a shield, mostly far better
+    assert np.median(np.abs(log.shearer_position_m - x_true)) < 0.25
+    assert len(log_pieces(log, 0.8)) < 200  # not a stop and a start at each of ~180 shields per pass
+    r = calibrate(log, s, rng=np.random.default_rng(0), n_boot=100)
+    assert abs(r.parameter("f").value / truth["f"] - 1) < 0.02
+    assert abs(r.parameter("f1").value / truth["f1"] - 1) < 0.03
+    # a stop: the shearer sits at the shield centre, it does not creep across the standstill
+    n = np.concatenate([np.repeat([10, 11, 12], 10), np.full(100, 13), np.repeat([14, 15, 16, 17], 10),
+                        np.full(40, 18)]).astype(float)
+    t = np.arange(float(n.size))
+    at_t, at_x = smooth_staircase(t, n)
+    x = np.interp(t, at_t, at_x)
+    assert np.all(np.abs(x[40:125] - 13.0) < 1e-9)  # standing at shield 13 from 5 s after reaching it
+    assert np.all(np.abs(x - n) <= 0.5 + 1e-9)

@@ -221,6 +221,50 @@ def _series(frame: pd.DataFrame, tm: TagMap) -> tuple[dict, str]:
     return out, tlabel
 
 
+def is_staircase(n) -> bool:
+    """Whole shield numbers that change at most by one shield per sample (a shearer logged by shield) [-]."""
+    n = np.asarray(n, float)
+    return n.size > 2 and bool(np.all(np.abs(n - np.round(n)) < 1e-9)) and bool(np.any(np.diff(n) != 0))
+
+
+def smooth_staircase(t_s, n) -> tuple[np.ndarray, np.ndarray]:
+    """Anchor points of a shield-number staircase: the shearer is at the boundary between two shields
+    when the number changes (midway between the samples either side), at a shield's centre while it
+    stands [s, shield].
+
+    Notes
+    -----
+    A change from n to n' between samples at t_a and t_b puts the shearer at (n + n')/2 at
+    (t_a + t_b)/2. Between two changes more than 3 × the median change interval τ apart the
+    shearer stood: it reaches the centre n τ/2 after the first change and leaves it τ/2 before
+    the next. The path is linear between anchors.
+    """
+    t = np.asarray(t_s, float)
+    n = np.asarray(n, float)
+    ch = np.flatnonzero(np.diff(n) != 0)
+    tc = (t[ch] + t[ch + 1]) / 2
+    xc = (n[ch] + n[ch + 1]) / 2
+    tau = float(np.median(np.diff(tc))) if tc.size > 1 else float(t[-1] - t[0])
+    at_t, at_x = [t[0]], [n[0]]
+    if tc.size and tc[0] - t[0] > tau / 2:
+        at_t.append(tc[0] - tau / 2)
+        at_x.append(n[0])
+    for k in range(tc.size):
+        at_t.append(tc[k])
+        at_x.append(xc[k])
+        nxt = tc[k + 1] if k + 1 < tc.size else t[-1]
+        centre = n[ch[k] + 1]
+        if nxt - tc[k] > (3 * tau if k + 1 < tc.size else tau / 2):
+            at_t += [tc[k] + tau / 2] + ([nxt - tau / 2] if k + 1 < tc.size else [])
+            at_x += [centre] + ([centre] if k + 1 < tc.size else [])
+    if at_t[-1] < t[-1]:
+        at_t.append(t[-1])
+        at_x.append(at_x[-1])
+    at_t, at_x = np.asarray(at_t), np.asarray(at_x)
+    keep = np.concatenate([[True], np.diff(at_t) > 0])
+    return at_t[keep], at_x[keep]
+
+
 def wide_frame(frame: pd.DataFrame, tm: TagMap, train: DriveTrain) -> tuple[pd.DataFrame, dict]:
     """The reader's canonical columns (``time_s``, ``shearer_position_m``, ``power_<drive>_kw``, …) from a
     historian export, and the conversions made (for the output).
@@ -246,10 +290,17 @@ def wide_frame(frame: pd.DataFrame, tm: TagMap, train: DriveTrain) -> tuple[pd.D
              if tm.time_unit == "iso8601" else None, "layout": tm.layout, "tag_map": tm.source}
     cols = {"time_s": base_t - t0}
     pos = tm.of("shearer_position")[0]
-    x = at(pos)
     if pos.unit == "shield":
-        x = (x - tm.shield_at_tail) * float(tm.shield_width_m)
-        notes["shearer_position"] = (f"{pos.name}: x = (n − {tm.shield_at_tail:g}) × {tm.shield_width_m:g} m")
+        ts, n = series[pos.name]
+        how = ""
+        if is_staircase(n):
+            ts, n = smooth_staircase(ts, n)
+            series[pos.name] = (ts, n)
+            how = "; integer shield numbers smoothed (shield boundaries at the change times)"
+        x = (at(pos) - tm.shield_at_tail) * float(tm.shield_width_m)
+        notes["shearer_position"] = (f"{pos.name}: x = (n − {tm.shield_at_tail:g}) × {tm.shield_width_m:g} m{how}")
+    else:
+        x = at(pos)
     cols["shearer_position_m"] = x
     for q, col in (("chain_speed", "chain_speed_m_per_min"), ("haulage_speed", "haulage_speed_m_per_min"),
                    ("delivered", "delivered_t_per_h")):

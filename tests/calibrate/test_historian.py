@@ -230,3 +230,17 @@ def test_integer_shield_numbers_are_smoothed_not_a_staircase(export, tmp_path):
     x = np.interp(t, at_t, at_x)
     assert np.all(np.abs(x[40:125] - 13.0) < 1e-9)  # standing at shield 13 from 5 s after reaching it
     assert np.all(np.abs(x - n) <= 0.5 + 1e-9)
+
+
+def test_long_format_parquet_with_zoned_datetimes(export, tmp_path):
+    """Parquet exports carry real timestamps: zoned ones are read, naive ones refused like naive text."""
+    tmp, s, *_ = export
+    long = pd.read_csv(tmp / "long.csv", comment="#")
+    ref = read_log(tmp / "long.csv", tag_map=tmp / "tags.toml", drive_train=drive_train(s))
+    zoned = long.assign(timestamp=pd.to_datetime(long["timestamp"], format="ISO8601"))
+    zoned.to_parquet(tmp_path / "z.parquet", index=False)
+    log = read_log(tmp_path / "z.parquet", tag_map=tmp / "tags.toml", drive_train=drive_train(s))
+    assert log.time_s == pytest.approx(ref.time_s, abs=1e-6) and log.power_w == pytest.approx(ref.power_w)
+    zoned.assign(timestamp=zoned["timestamp"].dt.tz_localize(None)).to_parquet(tmp_path / "n.parquet", index=False)
+    with pytest.raises(TagError, match=r"log column timestamp \[ISO 8601\]: .* has no time zone"):
+        read_log(tmp_path / "n.parquet", tag_map=tmp / "tags.toml", drive_train=drive_train(s))

@@ -167,3 +167,21 @@ def test_the_fit_energy_is_the_log_energy_weights(tmp_path):
     e_truth = float(w @ path_power_w(truth, pieces, log.time_s)) / 3.6e6
     assert r.self_check.measured_kwh == pytest.approx(e_truth, rel=1e-4)  # noise-free: the log is the truth
     assert r.self_check.scenario_kwh == pytest.approx(e_truth, rel=1e-3)
+
+
+def test_held_out_rows_are_checked_against_the_prior(tmp_path):
+    """--fit-until-s: the self-check also runs the prior along the log's path and compares the held-out energy."""
+    truth, prior, _ = FACES["overloaded case study"]
+    sp = truth.speeds
+    st = SynthSettings(passes=2, pieces_per_pass=(1, 1), haulage_m_per_min=(sp.haulage_speed_m_per_min,) * 2,
+                       chain_m_per_min=(sp.chain_speed_m_per_min,) * 2, dt_s=1.0, noise_kw=12.0, gaps=0)
+    frame, _ = synthesize(truth, st, np.random.default_rng(3), theta_true=_theta(truth))
+    frame.to_csv(tmp_path / "two.csv", index=False)
+    log = read_log(tmp_path / "two.csv")
+    half = float(log.time_s[-1]) / 2
+    r = calibrate(log, prior, rng=np.random.default_rng(0), n_boot=100, fit_until_s=half)
+    chk = r.self_check
+    assert chk.passed and chk.held_out_not_worse is True
+    assert abs(chk.held_out_scenario_kwh / chk.held_out_measured_kwh - 1) < 0.01
+    assert abs(chk.held_out_prior_kwh / chk.held_out_measured_kwh - 1) > 0.05
+    assert "held-out rows" in chk.describe()

@@ -105,6 +105,7 @@ def summary_dict(r: CalibrationResult, log_name: str, seed: int | None, settings
                     "predicted_kwh_per_t": p.predicted_kwh_per_t} for p in r.passes],
         "held_at_prior": list(r.held),
         "self_check": None if r.self_check is None else {**r.self_check.__dict__,
+                                                         "held_out_not_worse_than_prior": r.self_check.held_out_not_worse,
                                                          "description": r.self_check.describe()},
         "transport": dict(r.transport),
         "messages": list(r.messages), "timings_s": r.timings_s,

@@ -176,13 +176,30 @@ class SelfCheck:
     relative_difference: float
     limit: float
     passed: bool
+    held_out_measured_kwh: float = math.nan
+    held_out_scenario_kwh: float = math.nan
+    held_out_prior_kwh: float = math.nan
+
+    @property
+    def held_out_not_worse(self) -> bool | None:
+        """The calibrated scenario's held-out energy no further from the measured than the prior's (None: no
+        held-out rows)."""
+        if not math.isfinite(self.held_out_measured_kwh):
+            return None
+        return bool(abs(self.held_out_scenario_kwh - self.held_out_measured_kwh)
+                    <= abs(self.held_out_prior_kwh - self.held_out_measured_kwh))
 
     def describe(self) -> str:
         """One line for the output."""
         verdict = "passed" if self.passed else "FAILED"
-        return (f"self-check {verdict}: the calibrated scenario along the log's path takes {self.scenario_kwh:.2f} kWh, "
+        text = (f"self-check {verdict}: the calibrated scenario along the log's path takes {self.scenario_kwh:.2f} kWh, "
                 f"the fit {self.fitted_kwh:.2f} kWh ({100 * self.relative_difference:+.3f} %, limit "
                 f"±{100 * self.limit:.1f} %); measured {self.measured_kwh:.2f} kWh")
+        if math.isfinite(self.held_out_measured_kwh):
+            m = self.held_out_measured_kwh
+            text += (f"; held-out rows: measured {m:.2f} kWh, calibrated scenario "
+                     f"{100 * (self.held_out_scenario_kwh / m - 1):+.2f} %, prior {100 * (self.held_out_prior_kwh / m - 1):+.2f} %")
+        return text
 
 
 class SelfCheckError(ScraperflowError):
@@ -529,8 +546,12 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
     mae = float(np.mean(np.abs(lf.residual_w[sel])))
     cal = calibrated_scenario(scenario, est)
     t0 = time.perf_counter()
-    check, scenario_w = self_check(cal, pieces, log, mask, lf.predicted_w)
+    check, scenario_w = self_check(cal, pieces, log, mask, lf.predicted_w, prior=scenario)
     timings["self_check"] = time.perf_counter() - t0
+    if check.held_out_not_worse is False:
+        messages.append("the calibrated scenario predicts the held-out rows' energy further from the measured than the "
+                        f"prior does ({check.describe().split('; held-out rows: ')[1]}): the fitted rows may not "
+                        "represent the held-out ones")
     passes = tuple(dataclasses.replace(pe, scenario_kwh=sk) for pe, sk in zip(
         _passes(pieces, log, lf.predicted_w, p0_w, c), _pass_energies_kwh(pieces, log, scenario_w, c)))
     result = CalibrationResult(
@@ -686,8 +707,13 @@ def path_power_w(scenario: Scenario, pieces: list[PathPiece], at_t_s) -> np.ndar
     return np.asarray(electrical_power_w(res.total_n, d.chain_speed_m_per_s, drive_efficiency=p.drive_efficiency))
 
 
-def self_check(calibrated: Scenario, pieces: list[PathPiece], log: MeasuredLog, mask, fitted_w):
+def self_check(calibrated: Scenario, pieces: list[PathPiece], log: MeasuredLog, mask, fitted_w,
+               prior: Scenario | None = None):
     """Run the calibrated scenario, as written to TOML and read back, along the log's path (MODEL §15).
+
+    With held-out rows (``mask`` not all true) and ``prior``, the held-out energy of the calibrated
+    scenario and of the prior is compared with the measured one too (a warning when the calibrated
+    scenario is further off).
 
     Returns
     -------
@@ -701,7 +727,15 @@ def self_check(calibrated: Scenario, pieces: list[PathPiece], log: MeasuredLog, 
     w = S.energy_weights(log.time_s, log.segment, mask)
     e_fit, e_sc, e_meas = (float(w @ np.asarray(v, float)) / 3.6e6 for v in (fitted_w, power, log.power_w))
     rel = e_sc / e_fit - 1.0 if e_fit > 0 else math.inf
-    return SelfCheck(e_fit, e_sc, e_meas, rel, SELF_CHECK_LIMIT, bool(abs(rel) <= SELF_CHECK_LIMIT)), power
+    held = {}
+    if prior is not None and not np.all(mask):
+        wh = S.energy_weights(log.time_s, log.segment, ~np.asarray(mask, bool))
+        if wh.sum() > 0:
+            prior_w = path_power_w(prior, pieces, log.time_s)
+            held = {"held_out_measured_kwh": float(wh @ log.power_w) / 3.6e6,
+                    "held_out_scenario_kwh": float(wh @ power) / 3.6e6,
+                    "held_out_prior_kwh": float(wh @ prior_w) / 3.6e6}
+    return SelfCheck(e_fit, e_sc, e_meas, rel, SELF_CHECK_LIMIT, bool(abs(rel) <= SELF_CHECK_LIMIT), **held), power
 
 
 def _pass_energies_kwh(pieces, log: MeasuredLog, power_w, c) -> list[float]:

@@ -185,3 +185,18 @@ def test_held_out_rows_are_checked_against_the_prior(tmp_path):
     assert abs(chk.held_out_scenario_kwh / chk.held_out_measured_kwh - 1) < 0.01
     assert abs(chk.held_out_prior_kwh / chk.held_out_measured_kwh - 1) > 0.05
     assert "held-out rows" in chk.describe()
+
+
+def test_a_failed_fit_with_a_fitted_ratio_writes_and_checks_the_prior(tmp_path):
+    """R² < 0.5 with a delivered flow: β fitted on the belt scale, but nothing is written, so the loads the
+    self-check compares are those at the prior's β (else the check would fail on a scenario nobody fitted)."""
+    from .conftest import short_face
+
+    s = short_face()
+    frame, _ = synthesize(s, SynthSettings(passes=1, delivered=True), np.random.default_rng(2), beta_true=0.85)
+    frame["power_kw"] = 700 + 50 * np.random.default_rng(1).standard_normal(len(frame))
+    frame.to_csv(tmp_path / "n.csv", index=False)
+    r = calibrate(read_log(tmp_path / "n.csv"), s, rng=np.random.default_rng(0), n_boot=50)
+    assert not r.fit_ok and all(e.status == "prior" for e in r.parameters)
+    assert r.scenario.coal.surcharge_speed_ratio == s.coal.surcharge_speed_ratio
+    assert r.self_check.passed

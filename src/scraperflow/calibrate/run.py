@@ -524,7 +524,11 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
     if mask.sum() < 20:
         raise InputError(f"--fit-until-s [s]: only {int(mask.sum())} rows to fit on; need ≥ 20")
     lf, boot, est, held, fit_messages = fit_with_holds(p, d, log, mask, rng, n_boot)
-    fit_ok = all(e.reason != "power fit failed (R² too low)" for e in est)
+    fit_ok = all(e.reason != _FAILED for e in est)
+    if not fit_ok and ratio != tp.prior:  # nothing is written, the fitted ratio neither: the loads at the prior's
+        ratio = tp.prior
+        d = drive_path(pieces, c, p, log.time_s, **{tp.keyword: ratio})
+        lf, boot, est, held, fit_messages = fit_with_holds(p, d, log, mask, rng, n_boot)
     messages += fit_messages
     timings["fit"] = time.perf_counter() - t0
     t0 = time.perf_counter()

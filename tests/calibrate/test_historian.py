@@ -244,3 +244,20 @@ def test_long_format_parquet_with_zoned_datetimes(export, tmp_path):
     zoned.assign(timestamp=zoned["timestamp"].dt.tz_localize(None)).to_parquet(tmp_path / "n.parquet", index=False)
     with pytest.raises(TagError, match=r"log column timestamp \[ISO 8601\]: .* has no time zone"):
         read_log(tmp_path / "n.parquet", tag_map=tmp / "tags.toml", drive_train=drive_train(s))
+
+
+def test_negative_current_or_power_names_the_tag(export, tmp_path):
+    tmp, s, *_ = export
+    long = pd.read_csv(tmp / "long.csv", comment="#")
+    bad = long.copy()
+    bad.loc[bad.index[bad["tag"] == "AFC.TG1.I"][5], "value"] = -3.0
+    bad.to_csv(tmp_path / "neg.csv", index=False)
+    with pytest.raises(TagError, match=r"log tag AFC.TG1.I \(current_tail\) \[A\]: negative motor current"):
+        read_log(tmp_path / "neg.csv", tag_map=tmp / "tags.toml", drive_train=drive_train(s))
+    wide = pd.DataFrame({"t": np.arange(30.0), "x": np.linspace(100, 90, 30), "p": np.r_[-1.0, np.full(29, 300.0)]})
+    wide.to_csv(tmp_path / "w.csv", index=False)
+    (tmp_path / "w.toml").write_text('layout = "wide"\ntimestamp_column = "t"\ntime_unit = "s"\n[tags]\n'
+                                     '"x" = { quantity = "shearer_position", unit = "m" }\n'
+                                     '"p" = { quantity = "power", unit = "MW" }\n')
+    with pytest.raises(TagError, match=r"log tag p \(power\) \[MW\]: negative electrical input power"):
+        read_log(tmp_path / "w.csv", tag_map=tmp_path / "w.toml")

@@ -329,7 +329,10 @@ def wide_frame(frame: pd.DataFrame, tm: TagMap, train: DriveTrain) -> tuple[pd.D
             name = f"power_{tag.drive}_kw" if tag.drive else "power_kw"
             if name in cols:
                 raise TagError(f"{tag.label}: mapped twice")
-            cols[name] = at(tag) * UNITS["power"][tag.unit]
+            v = at(tag) * UNITS["power"][tag.unit]
+            if np.any(v[np.isfinite(v)] < 0):
+                raise TagError(f"{tag.label}: negative electrical input power")
+            cols[name] = v
     else:
         volt = {t.drive: t for t in tm.of("voltage")}
         pf = {t.drive: t for t in tm.of("power_factor")}

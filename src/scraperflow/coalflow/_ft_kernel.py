@@ -19,17 +19,8 @@ exactly. Pure numerics; no I/O.
 
 from __future__ import annotations
 
-import os
-
-import numba
 import numpy as np
-from numba import njit, prange
-
-# The candidates run in parallel on numba's own work queue: the OpenMP layer spins its idle threads,
-# which on a busy 2-core machine made an evaluation 3.5x slower in wall time (163 ms against 45 ms for
-# 100 candidates of a bidirectional cycle under a load average of 3). NUMBA_THREADING_LAYER overrides it.
-if "NUMBA_THREADING_LAYER" not in os.environ:
-    numba.config.THREADING_LAYER = "workqueue"
+from numba import njit
 
 FRONT, SOURCE, MARKER = 0, 1, 2
 
@@ -547,20 +538,21 @@ def piece(bm, bp, sl,
     return m, nn, cut, delivered, peak, status
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def batch(bm, bp, sl,
           length_m, half_spacing_m, zone_width_m, shares, n_sub, direction, bend_offset_m, area_m2, cap_m,
           per_m, web_x, web_w, d_omega_max, max_node_dx_m,
           x_start, v_q, v_j, duration, moving,
           in_pos, in_val, n_in,
           out_pos, out_val, n_out, node_t, node_m, node_h, node_mb, node_hb, node_head, n_nodes,
-          cut, delivered, peak, status, wall_cap):
-    """:func:`piece` for every row (candidate) in parallel."""
-    for r in prange(x_start.size):
+          cut, delivered, peak, status, wall_cap, row_start, row_end):
+    """:func:`piece` for rows ``row_start`` … ``row_end − 1`` (candidates); releases the GIL, so threads
+    can run disjoint row ranges at once."""
+    for r in range(row_start, row_end):
         res = piece(bm, bp, sl, length_m, half_spacing_m, zone_width_m, shares, n_sub, direction, bend_offset_m,
-                    area_m2, cap_m, per_m, web_x, web_w, d_omega_max, max_node_dx_m, x_start[r], v_q[r], v_j[r], duration[r], moving,
-                    in_pos[r], in_val[r], n_in[r], out_pos[r], out_val[r], node_t[r], node_m[r], node_h[r],
-                    node_mb[r], node_hb[r], node_head[r], wall_cap)
+                    area_m2, cap_m, per_m, web_x, web_w, d_omega_max, max_node_dx_m, x_start[r], v_q[r], v_j[r],
+                    duration[r], moving, in_pos[r], in_val[r], n_in[r], out_pos[r], out_val[r], node_t[r], node_m[r],
+                    node_h[r], node_mb[r], node_hb[r], node_head[r], wall_cap)
         n_out[r] = res[0]
         n_nodes[r] = res[1]
         cut[r] = res[2]

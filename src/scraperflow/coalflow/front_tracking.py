@@ -28,12 +28,14 @@ Loss (k_d > 0) is not exact in front tracking (states decay between fronts) and 
 name, as are the plate lateral height, the vane pulsation and the paper's scheme
 (:func:`check_supported`): the finite volumes honour every setting.
 
-The kernel is an event loop compiled with numba (:mod:`scraperflow.coalflow._ft_kernel`),
-candidates in parallel.
+The kernel is an event loop compiled with numba (:mod:`scraperflow.coalflow._ft_kernel`); the
+candidates run on threads over disjoint row ranges (the kernel releases the GIL).
 """
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +55,26 @@ DEFAULT_D_OMEGA = 0.1
 #: Largest shearer travel between two history nodes [m]: the load integrals are linear between
 #: events, the resistance also depends on the shearer and bend positions (the snake-bend tension).
 DEFAULT_NODE_DX_M = 5.0
+#: Threads over the candidates (the kernel releases the GIL): ``SCRAPERFLOW_THREADS`` or the cores.
+#: Plain threads, not numba's parallel loops: those compile 5 s longer on first use, and the
+#: OpenMP layer spins idle threads (3.5x slower on a busy 2-core machine).
+_THREADS = max(1, int(os.environ.get("SCRAPERFLOW_THREADS", os.cpu_count() or 1)))
+_MIN_ROWS_PER_THREAD = 16
+_POOL: ThreadPoolExecutor | None = None
 _WALLS = 1024
+
+
+def _run_batch(args, n: int) -> None:
+    """The kernel over rows 0 … n − 1, split into contiguous ranges over the threads."""
+    global _POOL
+    k = min(_THREADS, max(1, n // _MIN_ROWS_PER_THREAD))
+    if k == 1:
+        _k.batch(*args, 0, n)
+        return
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=_THREADS, thread_name_prefix="scraperflow-ft")
+    edges = np.linspace(0, n, k + 1).astype(int)
+    list(_POOL.map(lambda ab: _k.batch(*args, int(ab[0]), int(ab[1])), zip(edges[:-1], edges[1:])))
 _NODES = 4096
 
 
@@ -248,11 +269,11 @@ def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: i
         n_nodes = np.zeros(n, dtype=np.int64)
         cut_kg, delivered, peak = np.zeros(n), np.zeros(n), np.zeros(n)
         status = np.zeros(n, dtype=np.int64)
-        _k.batch(bm, bp, sl, L, 0.5 * float(cut.drum_spacing_m), float(cut.zone_width_m), shares,
-                 int(tracking.sub_sources), int(direction), bend_offset, area, cap, float(rate_per_speed_kg_per_m),
-                 web_x, web_w, float(tracking.d_omega_max), float(tracking.max_node_dx_m), x0, vq, vj, T, moving,
-                 in_pos, in_val, state.count.astype(np.int64), out_pos, out_val, n_out, nt, nm, nh, nmb, nhb, nhead,
-                 n_nodes, cut_kg, delivered, peak, status, walls)
+        _run_batch((bm, bp, sl, L, 0.5 * float(cut.drum_spacing_m), float(cut.zone_width_m), shares,
+                    int(tracking.sub_sources), int(direction), bend_offset, area, cap, float(rate_per_speed_kg_per_m),
+                    web_x, web_w, float(tracking.d_omega_max), float(tracking.max_node_dx_m), x0, vq, vj, T, moving,
+                    in_pos, in_val, state.count.astype(np.int64), out_pos, out_val, n_out, nt, nm, nh, nmb, nhb,
+                    nhead, n_nodes, cut_kg, delivered, peak, status, walls), n)
         if np.any(status == _k.NO_ROOT):
             raise InfeasibleSpeedError("no steady load behind the shearer: the slowest coal speed does not exceed the "
                                        "haulage speed (cutting with the chain)")

@@ -82,6 +82,9 @@ def _mode(enum_type, default):
 _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
     ("_kg_per_m3", "kg/m³"),
     ("_kg_per_m", "kg/m"),
+    ("_kg_per_s", "kg/s"),
+    ("_kwh_per_t", "kWh/t"),
+    ("_kwh", "kWh"),
     ("_m_per_s2", "m/s²"),
     ("_m_per_min", "m/min"),
     ("_r_per_min", "r/min"),

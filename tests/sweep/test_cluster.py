@@ -26,7 +26,7 @@ PASS_SPEC = {"parameters": {"face.length_m": {"low": 200.0, "high": 500.0, "leve
 #: 24 small optimisations, one task each: long enough (about 2 s) to kill a worker in the middle.
 OPT_SPEC = {"parameters": {"face.length_m": {"low": 200.0, "high": 500.0, "levels": 24}},
             "run": {"kind": "optimize", "population_size": 10, "generations": 12, "seed": 3},
-            "outputs": {"keep": ["specific_energy_kwh_per_t", "peak_power_w"]}}
+            "outputs": {"keep": ["specific_energy_kwh_per_t", "peak_power_kw"]}}
 
 
 def _free_port() -> int:

@@ -35,7 +35,7 @@ def test_points_equal_direct_evaluations(spec, tmp_path):
         s = scenario_from_dict(data)
         ref = evaluate_batch(s, 5.0 / 60, row[4] / 60, 35.0 / 60)
         assert getattr(row, "specific_energy_kwh_per_t") == ref.specific_energy_kwh_per_t[0]
-        assert getattr(row, "max_chain_tension_n") == ref.max_chain_tension_n[0]
+        assert getattr(row, "max_chain_tension_kn") == ref.max_chain_tension_n[0] / 1e3
     assert (ok["speeds.haulage_speed_m_per_min"] == 5.0).all() and (ok["speeds.drum_speed_r_per_min"] == 35.0).all()
 
 

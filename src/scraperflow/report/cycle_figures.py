@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from scraperflow.report.simulate_figures import decimated_map  # noqa: E402
+from scraperflow.report.simulate_figures import decimated_map, draw_power_limits  # noqa: E402
 from scraperflow.units import KG_PER_T  # noqa: E402
 
 _KIND_COLOUR = {"cut": "#1f77b4", "snake": "#ff7f0e", "cleanup": "#2ca02c", "idle": "#7f7f7f"}
@@ -83,8 +83,7 @@ def plot_cycle_power(result, path: Path) -> Path:
     ax.plot(th, se.power_w / 1e3, lw=1.2, color="k", label=f"total P ({p.drive_count} drives)")
     ax.plot(th, se.power_w / p.drive_count / 1e3, lw=1.2, color="tab:red",
             label=f"per drive (equal sharing, P/{p.drive_count})")
-    ax.axhline(p.drive_rated_power_kw, color="crimson", ls=":", lw=1.2,
-               label=f"rated per drive {p.drive_rated_power_kw:.0f} kW")
+    draw_power_limits(ax, p.drive_count, p.drive_rated_power_kw, total_colour="k", per_drive_colour="tab:red")
     s = result.summary()
     ax.set_xlabel("time in the cycle t [h]")
     ax.set_ylabel("drive power [kW]")

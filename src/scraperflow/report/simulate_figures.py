@@ -182,6 +182,37 @@ def plot_load_at_positions(result: PassResult, path: Path, *, positions_m: list[
     return path
 
 
+def draw_power_limits(ax, drive_count: int, rated_power_per_drive_kw: float, *, total_colour="C0",
+                      per_drive_colour="C1") -> tuple:
+    """Draw each power limit beside the curve it limits: installed total N_d P_r, and P_r per drive.
+
+    A total power is compared with the installed power N_d P_r, the power of one drive with
+    its rating P_r; each line is drawn in its curve's colour and its label says which curve
+    it bounds, so the total never seems to overload a per-drive rating.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axis in kW.
+    drive_count : int
+        N_d [-].
+    rated_power_per_drive_kw : float
+        P_r [kW].
+
+    Returns
+    -------
+    (Line2D, Line2D)
+        The installed-total line and the per-drive line.
+    """
+    installed = drive_count * rated_power_per_drive_kw
+    total = ax.axhline(installed, color=total_colour, ls="--", lw=1.0,
+                       label=f"installed total {drive_count} × {rated_power_per_drive_kw:.0f} = {installed:.0f} kW "
+                             "(limit of total P)")
+    per_drive = ax.axhline(rated_power_per_drive_kw, color=per_drive_colour, ls=":", lw=1.2,
+                           label=f"rated per drive {rated_power_per_drive_kw:.0f} kW (limit of per-drive P)")
+    return total, per_drive
+
+
 @_tolerant
 def plot_power(result: PassResult, path: Path) -> Path:
     """Drive power over the pass and the resistance components behind it."""
@@ -189,12 +220,13 @@ def plot_power(result: PassResult, path: Path) -> Path:
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(10, 7.5), sharex=True)
     cap_kw = CLIP_FACTOR * p.drive_rated_power_kw * p.drive_count
     show = _Display()
-    for ps in result.passes:
+    for k, ps in enumerate(result.passes):  # colour: the quantity (so each meets its limit); line style: direction
         suffix = f" ({_DIR_NAME[ps.direction]})" if len(result.passes) > 1 else ""
-        ax.plot(ps.t_s / 60.0, show(ps.power_w / 1e3, cap_kw), lw=1.5, label=f"total P{suffix}")
-        ax.plot(ps.t_s / 60.0, show(ps.power_per_drive_w / 1e3, cap_kw), lw=1.2,
+        ls = "-" if k == 0 else "-."
+        ax.plot(ps.t_s / 60.0, show(ps.power_w / 1e3, cap_kw), lw=1.5, color="C0", ls=ls, label=f"total P{suffix}")
+        ax.plot(ps.t_s / 60.0, show(ps.power_per_drive_w / 1e3, cap_kw), lw=1.2, color="C1", ls=ls,
                 label=f"per drive (÷{p.drive_count}){suffix}")
-    ax.axhline(p.drive_rated_power_kw, color="crimson", ls=":", label=f"rated per drive {p.drive_rated_power_kw:.0f} kW")
+    draw_power_limits(ax, p.drive_count, p.drive_rated_power_kw, total_colour="C0", per_drive_colour="C1")
     ax.set_ylabel("power [kW]")
     note = show.note(f"{cap_kw:.0f} kW")
     energy = (f"energy {result.energy_kwh:.0f} kWh ({result.specific_energy_kwh_per_t:.3f} kWh/t)"

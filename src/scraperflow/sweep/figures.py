@@ -13,11 +13,13 @@ from scraperflow.scenario import unit_of
 
 #: Display scale and unit of responses stored in SI.
 _DISPLAY = {
-    "energy_j": (1e-9, "10⁹ J"), "no_load_energy_j": (1e-9, "10⁹ J"), "peak_power_w": (1e-3, "kW"),
-    "mean_power_w": (1e-3, "kW"), "peak_electrical_power_w": (1e-3, "kW"), "max_chain_tension_n": (1e-3, "kN"),
-    "required_pretension_n": (1e-3, "kN"), "coal_cut_kg": (1e-3, "t"), "pass_time_s": (1 / 60, "min"),
-    "duration_s": (1 / 60, "min"),
+    "energy_j": (1e-9, "10⁹ J"), "no_load_energy_j": (1e-9, "10⁹ J"),
+    "coal_cut_kg": (1e-3, "t"), "pass_time_s": (1 / 60, "min"), "duration_s": (1 / 60, "min"),
 }
+#: Columns whose display unit differs from their name's suffix: the axis then names the display
+#: unit in the label itself ("coal_cut [t]", not "coal_cut_kg [t]"), so label and values agree.
+_DISPLAY_NAMES = {"energy_j": "energy", "no_load_energy_j": "no_load_energy", "coal_cut_kg": "coal_cut",
+                  "pass_time_s": "pass_time", "duration_s": "duration"}
 
 
 def _label(name: str) -> tuple[float, str]:
@@ -25,11 +27,8 @@ def _label(name: str) -> tuple[float, str]:
         scale, unit = _DISPLAY[name]
     else:
         scale, unit = 1.0, unit_of(name.split(".")[-1])
-        if name.endswith("_kwh_per_t"):
-            unit = "kWh/t"
-        elif name.endswith("_kwh"):
-            unit = "kWh"
     base = name.split(".")[-1]
+    base = _DISPLAY_NAMES.get(base, base)
     return scale, f"{base} [{unit}]" if unit != "-" else base
 
 

@@ -35,7 +35,7 @@ from scraperflow import SCHEMA_VERSION, __version__
 from scraperflow.errors import InputError, ScraperflowError
 from scraperflow.io import atomic_path, write_json
 from scraperflow.sweep.design import SMALL_SWEEP_S, auto_batch_size, design_frame, estimated_pass_work_s
-from scraperflow.sweep.spec import SPEED_KEYS, DesignKind, RunKind, SweepSpec
+from scraperflow.sweep.spec import OUTPUT_SOURCES, SPEED_KEYS, DesignKind, RunKind, SweepSpec
 
 CHECKPOINT_DIR = ".sweep-checkpoint"
 RESULTS_FILE = "results.parquet"
@@ -111,7 +111,11 @@ def _evaluate_pass(scenario, speeds: np.ndarray, outputs: tuple[str, ...]) -> di
     from scraperflow.fast import evaluate_batch
 
     summary = evaluate_batch(scenario, speeds[:, 0] / 60.0, speeds[:, 1] / 60.0, speeds[:, 2] / 60.0)
-    return {name: np.asarray(summary.response(name), dtype=float) for name in outputs}
+    out = {}
+    for name in outputs:  # powers in kW, forces in kN, as the column names say
+        source, scale = OUTPUT_SOURCES[name]
+        out[name] = np.asarray(summary.response(source), dtype=float) * scale
+    return out
 
 
 def _evaluate_optimize(scenario, run: dict, outputs: tuple[str, ...]) -> tuple[np.ndarray, dict[str, float]]:

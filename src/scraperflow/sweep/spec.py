@@ -20,12 +20,17 @@ Example::
     [run]
     kind = "pass"
     [outputs]
-    keep = ["specific_energy_kwh_per_t", "peak_power_w"]
+    keep = ["specific_energy_kwh_per_t", "peak_power_kw"]
+
+Responses are kept in the units every other command prints: powers in kW (``*_kw``), forces
+in kN (``*_kn``), with the unit in the column name. The SI names of 0.2 (``peak_power_w``,
+``max_chain_tension_n``, ...) are still read, with a warning naming the column they now give.
 """
 
 from __future__ import annotations
 
 import difflib
+import logging
 import math
 import tomllib
 from enum import StrEnum
@@ -45,10 +50,27 @@ SWEEP_SCHEMA_VERSION = 1
 VARIABLE_SECTIONS = ("face", "coal", "shearer", "conveyor", "resistance", "drives", "speeds", "limits", "lump")
 #: Speed keys: points that differ only in these share one vectorised evaluation.
 SPEED_KEYS = ("speeds.haulage_speed_m_per_min", "speeds.chain_speed_m_per_min", "speeds.drum_speed_r_per_min")
-#: Responses a sweep can keep: the scalar fields of :class:`~scraperflow.passmodel.PassSummary`.
-RESPONSES = PassSummary.response_names()
+log = logging.getLogger("scraperflow.sweep")
+
+
+def _output_name(si_name: str) -> tuple[str, float]:
+    """The column name and scale of a response kept by a sweep: W -> kW, N -> kN (1e-3), else as is."""
+    for si, shown in (("_w", "_kw"), ("_n", "_kn")):
+        if si_name.endswith(si):
+            return si_name[: -len(si)] + shown, 1e-3
+    return si_name, 1.0
+
+
+#: Column name of each response a sweep can keep -> (``PassSummary`` response name, scale to the column's unit).
+OUTPUT_SOURCES: dict[str, tuple[str, float]] = {_output_name(n)[0]: (n, _output_name(n)[1])
+                                                 for n in PassSummary.response_names()}
+#: Responses a sweep can keep, as written: the scalar fields of :class:`~scraperflow.passmodel.PassSummary`
+#: with powers in kW and forces in kN.
+RESPONSES = tuple(OUTPUT_SOURCES)
+#: The 0.2 SI names of the responses now kept in kW or kN -> their column name now.
+RENAMED_RESPONSES = {si: name for name, (si, scale) in OUTPUT_SOURCES.items() if si != name}
 #: Default outputs: energy per tonne, peak power, maximum chain tension, steady load behind the shearer.
-DEFAULT_OUTPUTS = ("specific_energy_kwh_per_t", "peak_power_w", "max_chain_tension_n", "steady_load_kg_per_m")
+DEFAULT_OUTPUTS = ("specific_energy_kwh_per_t", "peak_power_kw", "max_chain_tension_kn", "steady_load_kg_per_m")
 
 
 class Distribution(StrEnum):
@@ -236,6 +258,11 @@ class Outputs(SpecModel):
     @field_validator("keep", mode="after")
     @classmethod
     def _known(cls, v: list[str]) -> list[str]:
+        renamed = {n: RENAMED_RESPONSES[n] for n in v if n in RENAMED_RESPONSES}
+        if renamed:
+            log.warning("outputs.keep: " + ", ".join(f"{old!r} is now kept as {new!r} ({unit_of(new)})"
+                                                     for old, new in renamed.items()))
+            v = [renamed.get(n, n) for n in v]
         for name in v:
             if name not in RESPONSES:
                 close = difflib.get_close_matches(name, RESPONSES, n=1, cutoff=0.6)

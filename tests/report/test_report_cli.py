@@ -60,8 +60,10 @@ def test_summary_flags_only_values_over_their_limit():
     assert trough[0].flag == "over" and trough[0].text == "563.9"  # 563.9 kg/m > 394.1 kg/m (flight spill)
     assert trough[1].flag == "ok"
     assert all(c.flag == "ok" for c in checks["power at the worst moment (peak) [kW]"])
-    assert all(c.flag == "ok" for c in checks["chain safety factor SF [-]"])
-    assert len(sec.warnings) == 1 and "original" in sec.warnings[0] and "394.1" in sec.warnings[0]
+    assert all(c.flag == "ok" for c in checks["max chain tension S_max [kN]"])
+    # the original speeds: the trough (563.9 > 394.1 kg/m) and the lump window (Sa 15456 > 10000 mm²)
+    assert len(sec.warnings) == 2 and all(w.startswith("original") for w in sec.warnings)
+    assert "394.1" in sec.warnings[0] and "15456" in sec.warnings[1]
 
 
 def test_summary_from_optimize_alone_and_unknown_alone(run_dirs, tmp_path):

@@ -22,11 +22,12 @@ from scraperflow.errors import InputError
               help="With --reproduce: also write the reproduction as Markdown (how docs/reproduction.md is made).")
 @click.option("--title", default=None, help="Title of the report.")
 def report(run_dirs, reproduce, out_file, markdown_file, title) -> None:
-    """Build an HTML report from RUN_DIR folders written by simulate, optimize, rsm, validate or calibrate.
+    """Build an HTML report from RUN_DIR folders of simulate, optimize, optimize --cycle, cycle, sweep, rsm, validate, calibrate.
 
     Each folder's kind is detected from its JSON; a folder of another kind gets a "not
     recognised" line. The report opens with a design summary (power, chain tension, trough
-    load, energy against their limits) and embeds every figure, so the file is self-contained.
+    load, drum loading, lump coal, production and energy against their limits, for every run)
+    and embeds every figure, so the file is self-contained.
     """
     from scraperflow.report.html import build_report, check_output_path, write_report
 
@@ -49,9 +50,10 @@ def report(run_dirs, reproduce, out_file, markdown_file, title) -> None:
     if run_dirs and not reproduce and not any(sec.recognised for sec in rep.sections):  # an empty report is no report
         names = ", ".join(str(d) for d in run_dirs)
         what = "not a" if len(run_dirs) == 1 else "none is a"
-        raise InputError(f"RUN_DIR {names}: nothing to report: {what} simulate, optimize, rsm, validate, calibrate "
-                         "or cycle run folder (no summary.json, optimize_run.json, anova.json, validation.json "
-                         "or calibration.json of those commands)")
+        raise InputError(f"RUN_DIR {names}: nothing to report: {what} simulate, optimize, optimize --cycle, "
+                         "cycle, sweep, rsm, validate or calibrate run folder (no summary.json, optimize_run.json, "
+                         "optimize_cycle_run.json, sweep_run.json, anova.json, validation.json or calibration.json "
+                         "of those commands)")
     if markdown_file is not None:
         from scraperflow.io import write_text
         from scraperflow.report.reproduce import to_markdown
@@ -66,7 +68,7 @@ def report(run_dirs, reproduce, out_file, markdown_file, title) -> None:
         n_flag = len(rep.summary.warnings)
         unknown = [s.folder for s in rep.sections if not s.recognised]
         for folder in unknown:
-            _ui.info(f"note: {folder}: not recognised (no simulate, optimize, rsm, validate or calibrate JSON); "
+            _ui.info(f"note: {folder}: not recognised (no JSON of a scraperflow command it reads); "
                      "listed as such")
         _ui.echo(f"wrote {out_file}: {len(rep.sections)} run section(s), {len(rep.table_keys)} tables, "
                    f"{rep.figure_count} figures" + (", reproduction" if reproduce else "")

@@ -56,17 +56,21 @@ def environment() -> jinja2.Environment:
 
 
 def _design_summary(runs: list[LoadedRun], reproduction) -> Section:
-    """Summary of the first scenario found: its points from every run of that scenario."""
+    """Summary of the first scenario's operating points, and the checks of every cycle, optimize --cycle and sweep run."""
+    checks = [c for r in runs for c in r.checks]
     base = next((r for r in runs if r.scenario is not None and r.points), None)
     if base is not None:
         name = base.scenario.name
         points = [p for r in runs for p in r.points if p.scenario_name in ("", name) or p.scenario_name == name]
-        others = sorted({r.scenario.name for r in runs if r.scenario is not None and r.scenario.name != name})
+        others = sorted({r.scenario.name for r in runs if r.scenario is not None and r.points
+                         and r.scenario.name != name})
         origin = (f"Operating points of the run folders for scenario “{name}”; simulate points from the dynamic "
                   "model, optimize points re-evaluated with the physical model (fast evaluator).")
         if others:
-            origin += " Runs of other scenarios (" + ", ".join(others) + ") are summarised in their own sections."
-        return summary_section(base.scenario, points, origin=origin)
+            origin += " Operating points of other scenarios (" + ", ".join(others) + ") are summarised in their own sections."
+        if checks:
+            origin += " Cycle, optimize --cycle and sweep runs are checked in the last table, each against its own scenario."
+        return summary_section(base.scenario, points, origin=origin, run_checks=checks)
     if reproduction is not None:
         from scraperflow.report.reproduce import T8_ORDER, read_paper
         from scraperflow.scenario import case_study
@@ -80,10 +84,16 @@ def _design_summary(runs: list[LoadedRun], reproduction) -> Section:
         sa = [float(lump_area_table10_m2(s[0] / 60, s[2] / 60)) * 1e6 for s in speeds]
         pts = evaluate_points(sc, labels, speeds, source="Table-8 point, physical model (fast evaluator)", sa_mm2=sa)
         return summary_section(sc, pts, origin="No simulate or optimize run folder given: the embedded case study at "
-                                                "the paper's Table-8 points, physical model (fast evaluator).")
+                                                "the paper's Table-8 points, physical model (fast evaluator).",
+                               run_checks=checks)
+    with_checks = next((r for r in runs if r.scenario is not None and r.checks), None)
+    if with_checks is not None:
+        return summary_section(with_checks.scenario, [], run_checks=checks,
+                               origin=f"No simulate or optimize run folder given: the checks of the cycle, optimize "
+                                      f"--cycle and sweep runs; equipment of scenario “{with_checks.scenario.name}”.")
     kinds = ", ".join(sorted({r.section.kind for r in runs})) or "none"
     return empty_summary(f"No operating point to summarise: the run folders ({kinds}) carry no scenario with "
-                         "operating points (simulate and optimize runs do).")
+                         "operating points or checks (simulate, optimize, cycle and sweep runs do).")
 
 
 def build_report(run_dirs: list[Path], *, reproduce: bool = False, reproduction=None, title: str | None = None,

@@ -8,7 +8,12 @@ The kind of a folder is detected from its JSON:
 * ``validate``: ``validation.json`` with ``"comparisons"`` (and ``table4.csv``);
 * ``calibrate``: ``calibration.json`` with ``"command": "calibrate"``
   (:mod:`scraperflow.report.calibration`);
-* ``cycle``: ``summary.json`` with ``"command": "cycle"`` (:mod:`scraperflow.report.cycle`).
+* ``cycle``: ``summary.json`` with ``"command": "cycle"`` (:mod:`scraperflow.report.cycle`);
+* ``optimize --cycle``: ``optimize_cycle_run.json`` with ``"kind": "scraperflow.optimize.cycle"``;
+* ``sweep``: ``sweep_run.json`` with its ``"spec"``, and ``results.parquet``.
+
+Runs that are one operating point (simulate, the points of optimize) give design points to the
+summary; cycle, optimize --cycle and sweep runs give their checks (:class:`RunCheck`).
 
 Anything else (e.g. a folder of a kind added later) becomes a one-line "not recognised"
 section naming the JSON files found; it never fails the report. A folder that cannot be
@@ -27,7 +32,8 @@ import pandas as pd
 from scraperflow.errors import InputError
 from scraperflow.report.cycle import CYCLE_FIGURE_TITLES, cycle_section
 from scraperflow.report.model import Cell, Figure, Section, Table, fmt, pct
-from scraperflow.report.summary import DesignPoint, evaluate_points, point_from_simulate
+from scraperflow.report.summary import (DesignPoint, RunCheck, cycle_checks, evaluate_points, optimize_cycle_checks,
+                                        point_from_simulate, sweep_checks)
 
 #: Captions of the figures each command writes (others are shown with their file name).
 FIGURE_TITLES = {
@@ -42,17 +48,22 @@ FIGURE_TITLES = {
     "power_fit.png": "Measured vs predicted power over time (all drives)",
     "residuals.png": "Power residuals (measured − predicted) over time, with their histogram",
     "energy_per_pass.png": "Energy per pass, measured vs predicted, with the predicted no-load part",
+    "fig_cycle_front.png": "Pareto front of the cycle optimisation",
+    "fig_responses.png": "Sweep: responses against inputs",
+    "fig_parallel.png": "Sweep: parallel coordinates of inputs and outputs",
+    "fig_tornado.png": "Sweep: Sobol indices",
     **CYCLE_FIGURE_TITLES,
 }
 
 
 @dataclass
 class LoadedRun:
-    """A read run folder: its section, the design points it contributes, and its scenario."""
+    """A read run folder: its section, the design points or checks it contributes, and its scenario."""
 
     section: Section
     points: list[DesignPoint] = field(default_factory=list)
     scenario: object | None = None
+    checks: list[RunCheck] = field(default_factory=list)
 
 
 def _read_json(path: Path) -> dict:
@@ -115,7 +126,9 @@ def detect_kind(folder: Path) -> tuple[str, Path | None]:
               ("rsm", "anova.json", lambda d: "ss_type" in d and "rows" in d),
               ("validate", "validation.json", lambda d: "comparisons" in d),
               ("calibrate", "calibration.json", lambda d: d.get("command") == "calibrate"),
-              ("cycle", "summary.json", lambda d: d.get("command") == "cycle"))
+              ("cycle", "summary.json", lambda d: d.get("command") == "cycle"),
+              ("optimize_cycle", "optimize_cycle_run.json", lambda d: d.get("kind") == "scraperflow.optimize.cycle"),
+              ("sweep", "sweep_run.json", lambda d: isinstance(d.get("spec"), dict) and "points" in d))
     for kind, name, test in probes:
         path = folder / name
         if path.is_file() and test(_read_json(path)):
@@ -149,12 +162,14 @@ def load_run(folder: Path, index: int) -> LoadedRun:
                     labels.append(f"{name}: kind “{tag}”")
         sec = Section(key=key, kind="unknown", title=f"Run folder {folder.name}: not recognised", folder=str(folder),
                       recognised=False,
-                      intro=f"not recognised: {folder} is not a simulate, optimize, rsm, validate, calibrate or cycle run folder "
+                      intro=f"not recognised: {folder} is not a simulate, optimize, optimize --cycle, rsm, validate, calibrate, cycle or "
+                            f"sweep run folder "
                             f"({hint}{'; ' + '; '.join(labels) if labels else ''}); skipped.")
         return LoadedRun(sec)
     doc = _read_json(path)
     return {"simulate": _simulate, "optimize": _optimize, "rsm": _rsm, "validate": _validate,
-            "calibrate": _calibrate, "cycle": _cycle}[kind](folder, doc, key)
+            "calibrate": _calibrate, "cycle": _cycle, "optimize_cycle": _optimize_cycle,
+            "sweep": _sweep}[kind](folder, doc, key)
 
 
 # ----------------------------------------------------------------------------------------- simulate
@@ -432,4 +447,95 @@ def _calibrate(folder: Path, doc: dict, key: str) -> LoadedRun:
 # ----------------------------------------------------------------------------------------- cycle
 def _cycle(folder: Path, doc: dict, key: str) -> LoadedRun:
     sec = cycle_section(folder, doc, key, _figures, _versions)
-    return LoadedRun(sec, scenario=_scenario(doc, sec))
+    run = LoadedRun(sec, scenario=_scenario(doc, sec))
+    if run.scenario is not None:
+        run.checks = cycle_checks(f"cycle {folder.name}", doc, run.scenario)
+    return run
+
+
+# ---------------------------------------------------------------------------------- optimize --cycle
+def _optimize_cycle(folder: Path, doc: dict, key: str) -> LoadedRun:
+    st = doc.get("settings") or {}
+    name = (doc.get("scenario") or {}).get("name", folder.name)
+    sec = Section(key=key, kind="optimize_cycle", title=f"optimize --cycle — {name}", folder=str(folder),
+                  intro="Cycle optimisation: speeds per stage type for kWh/t and lump coal at a production goal.")
+    sec.settings = [("profile", str(doc.get("profile", "—"))), ("scenario source", str(doc.get("scenario_source", "—"))),
+                    ("cycle", str(st.get("cycle", "—"))), ("cycle speeds", str(st.get("cycle_speeds", "—"))),
+                    ("algorithm", str(st.get("algorithm", "—"))),
+                    ("population × generations", f"{st.get('population_size', '—')} × {st.get('generations', '—')}"),
+                    ("seed", str(st.get("seed", "—"))),
+                    ("production goal", f"{fmt(st.get('production_goal_t_per_h'), fixed=1)} t/h "
+                                        f"({st.get('production_goal_source', '—')})"),
+                    ("constraints", ", ".join(st.get("constraints") or []) or "—"),
+                    ("front size", str(doc.get("front_size", "—"))), ("elapsed", f"{fmt(doc.get('elapsed_s'), fixed=2)} s")]
+    rows = []
+    for k, p in (doc.get("points") or {}).items():
+        if not isinstance(p, dict):
+            continue
+        feas = p.get("feasible")
+        bad = [c for c, g in (p.get("constraints") or {}).items() if g is not None and g > 0]
+        rows.append([Cell(str(k)), Cell(fmt(p.get("specific_energy_kwh_per_t"), fixed=3)),
+                     Cell(fmt(p.get("sa_mm2"), fixed=0)), Cell(fmt(p.get("energy_kwh"), fixed=0)),
+                     Cell(fmt(p.get("production_t_per_h"), fixed=1)), Cell(fmt(p.get("peak_power_kw"), fixed=0)),
+                     Cell(fmt(p.get("peak_load_kg_per_m"), fixed=1)), Cell(fmt(p.get("max_chain_tension_kn"), fixed=0)),
+                     Cell("yes" if feas else f"no ({', '.join(bad)})", "ok" if feas else "over")])
+    sec.tables.append(Table(f"{key}-points", "Points of the cycle optimisation",
+                            ["point", "kWh/t", "Sa [mm²]", "energy [kWh]", "production [t/h]", "peak power [kW]",
+                             "peak load [kg/m]", "max tension [kN]", "feasible"], rows))
+    sec.figures = _figures(folder, ["fig_cycle_front.png"])
+    sec.versions = _versions(doc)
+    run = LoadedRun(sec, scenario=_scenario(doc, sec))
+    if run.scenario is not None:
+        run.checks = optimize_cycle_checks(f"optimize --cycle {folder.name}", doc, run.scenario)
+    return run
+
+
+# ------------------------------------------------------------------------------------------- sweep
+def _sweep(folder: Path, doc: dict, key: str) -> LoadedRun:
+    spec = doc.get("spec") or {}
+    sec = Section(key=key, kind="sweep", title=f"sweep — {doc.get('name', folder.name)}", folder=str(folder),
+                  intro="A what-if sweep over scenario inputs (docs/sweeps.md); every point checked against its limits "
+                        "in the design summary.")
+    design = spec.get("design") or {}
+    sec.settings = [("spec", str(doc.get("spec_source", "—"))), ("profile", str(spec.get("profile", "—"))),
+                    ("design", f"{design.get('kind', '—')}"), ("run", str((spec.get("run") or {}).get("kind", "—"))),
+                    ("points (refused)", f"{doc.get('points', '—')} ({doc.get('errors', 0)})"),
+                    ("varied", ", ".join(spec.get("parameters") or {}) or "—")]
+    sec.versions = _versions(doc)
+    run = LoadedRun(sec)
+    path = folder / "results.parquet"
+    if not path.is_file():
+        sec.warnings.append("results.parquet is missing: the sweep's points cannot be checked")
+        return run
+    try:
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(path)
+        meta = json.loads((table.schema.metadata or {}).get(b"scraperflow", b"{}"))
+        frame = table.to_pandas()
+    except (OSError, ValueError) as err:
+        raise InputError(f"RUN_DIR {folder}: cannot read results.parquet: {err}") from None
+    from scraperflow.scenario import scenario_from_dict
+
+    try:
+        base = scenario_from_dict(meta["base_scenario"])
+    except (KeyError, TypeError, InputError) as err:
+        sec.warnings.append(f"the base scenario in results.parquet could not be read ({err}); points not checked")
+        return run
+    run.scenario = base
+    outputs = list((spec.get("outputs") or {}).get("keep") or [])
+    ok = frame[frame["status"] == "ok"] if "status" in frame.columns else frame
+    rows = []
+    for name in outputs:
+        if name in ok.columns and len(ok):
+            v = ok[name].to_numpy(dtype=float)
+            rows.append([Cell(name), Cell(fmt(float(v.min()))), Cell(fmt(float(pd.Series(v).median()))),
+                         Cell(fmt(float(v.max())))])
+    sec.tables.append(Table(f"{key}-outputs", f"Kept outputs over {len(ok)} evaluated points",
+                            ["output [unit in the name]", "min", "median", "max"], rows))
+    try:
+        run.checks = sweep_checks(f"sweep {folder.name}", frame, spec, base)
+    except (InputError, ValueError) as err:
+        sec.warnings.append(f"design summary: the points could not be checked ({err})")
+    sec.figures = _figures(folder, ["fig_responses.png", "fig_parallel.png", "fig_tornado.png"])
+    return run

@@ -174,7 +174,9 @@ def _through_json(d: dict) -> dict:
 def test_comparison_records_keep_the_written_keys():
     c = compare_run(synthetic_run(), XI_TRUE)
     s = c.summary()
-    assert list(s) == KEYS["comparison_summary"]
+    # every key 0.1 wrote, in its order; 0.2 adds the transport model and its parameters at the end
+    assert list(s) == KEYS["comparison_summary"] + ["transport"]
+    assert s["transport"] == {"transport_model": "constant_ratio", "coal_velocity_ratio": XI_TRUE}
     assert isinstance(c.plateau, Plateau) and isinstance(c.speed_ratio, SpeedRatio)
     assert all(isinstance(a, SensorArrival) for a in c.arrival)
     assert len(c.arrival) == len(c.samples.run.case.sensor_windows_m)

@@ -267,6 +267,9 @@ def campaign_cmd(plan, out, executor, scheduler, workers, analyse_only, spill_fi
               help="Coal velocity ratio of the model [-], in [0.1, 1.5] (default 1).")
 @click.option("--calibration", "cal_file", type=click.Path(path_type=Path), default=None,
               help="Use the ξ of a stored calibration JSON.")
+@click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Scenario TOML whose transport models are scored (default: the scenario stored in the case "
+                   "manifest, else the embedded case study).")
 @click.option("--dispersion-test", is_flag=True, help="With --calibrate: also test a dispersion coefficient.")
 @click.option("--whole-run", is_flag=True, help="Score Table 4 on whole-run series (default: transient windows).")
 @click.option("--noise-floor", "floor_dirs", multiple=True, type=click.Path(path_type=Path),
@@ -275,10 +278,13 @@ def campaign_cmd(plan, out, executor, scheduler, workers, analyse_only, spill_fi
               show_default=True, help="Output folder (an earlier output folder is replaced as a whole).")
 @click.option("--no-figures", is_flag=True, help="Skip the PNG figures.")
 @verbosity_options
-def validate_cmd(case_dirs, do_calibrate, holdout, xi, cal_file, dispersion_test, whole_run, floor_dirs, out,
-                 no_figures) -> None:
+def validate_cmd(case_dirs, do_calibrate, holdout, xi, cal_file, scenario_file, dispersion_test, whole_run, floor_dirs,
+                 out, no_figures) -> None:
     """Score DEM runs by the validation protocol (docs/dem.md) and, for comparison with the paper, Table 4.
 
+    Both transport models are scored side by side, the scenario's own first: flight spill
+    (β, M*, δ from the scenario, or the DEM calibration scaled to the case's flights) and the
+    constant ratio (ξ from --xi, --calibration or --calibrate, else coal.coal_velocity_ratio).
     The protocol table gives each statistic, its bound, the seed-to-seed noise floor (from
     --noise-floor replicates) and pass/fail; Table 4 gives K-S p with n, D and a block-bootstrap p,
     Spearman R pooled and within each window or profile time, MAD and quantile errors.
@@ -286,7 +292,7 @@ def validate_cmd(case_dirs, do_calibrate, holdout, xi, cal_file, dispersion_test
     from dataclasses import replace
 
     from scraperflow.dem.calibrate import CALIBRATION_PLAN, calibrate, misfit, read_calibration, write_calibration
-    from scraperflow.dem.compare import DEFAULT_PLAN, compare_run, dem_samples
+    from scraperflow.dem.compare import DEFAULT_PLAN, case_flight_spill, compare_run, dem_samples
     from scraperflow.dem.figures import comparison_figures, plot_misfit
     from scraperflow.dem.protocol import format_protocol
     from scraperflow.validate import format_side_by_side, format_table4, table4_frame
@@ -334,9 +340,12 @@ def validate_cmd(case_dirs, do_calibrate, holdout, xi, cal_file, dispersion_test
                     _ui.warn(f"dispersion test, front kinematics of {folder}: {fk.note}")
     elif cal_file is not None:
         xi_used = _read_calibration(cal_file, read_calibration).xi
-    else:
-        xi_used = 1.0 if xi is None else xi
+    scenario, scenario_source = _validation_scenario(scenario_file, runs[0])
+    if cal is None and cal_file is None:
+        xi_used = scenario.coal.coal_velocity_ratio if xi is None else xi
     source = "--xi" if cal is None and cal_file is None else ("--calibration" if cal is None else "--calibrate")
+    if cal is None and cal_file is None and xi is None:
+        source = f"coal.coal_velocity_ratio of {scenario_source}"
     if not (math.isfinite(xi_used) and 0.1 <= xi_used <= 1.5):
         raise InputError(f"{source} [-]: the coal velocity ratio must lie in [0.1, 1.5], got {xi_used:g}")
     for run in (*runs, *held):
@@ -345,19 +354,29 @@ def validate_cmd(case_dirs, do_calibrate, holdout, xi, cal_file, dispersion_test
             raise InputError(f"{source} [-]: at xi = {xi_used:g} the coal ({xi_used * c.chain_speed_m_per_s:.3g} m/s) "
                              f"is not faster than the shearer ({c.haulage_speed_m_per_s:.3g} m/s, with the chain) "
                              f"in {run.folder}")
+    spill = {str(run.folder): case_flight_spill(run.case, scenario) for run in (*runs, *held)}
+    own = scenario.coal.transport_model.value
+    echo(f"transport models scored side by side, the scenario's own ({own}) first; scenario: {scenario_source}")
+    closure0, params0 = spill[str((runs + held)[0].folder)]
+    echo("  flight_spill: " + ", ".join(f"{k} = {v[0]:.4g} ({v[1]})" for k, v in params0.items()))
+    echo(f"  constant_ratio: coal_velocity_ratio xi = {xi_used:.4g} ({source})"
+         + ("; and xi = 1 (uncalibrated)" if cal is not None else ""))
     frames, summaries, protocols = [], [], []
-    n_variants = 2 if cal is not None else 1
-    with OutputDir(out, inputs=[*case_dirs, *holdout, cal_file]) as od, \
+    n_variants = (2 if cal is not None else 1) + 1
+    with OutputDir(out, inputs=[*case_dirs, *holdout, cal_file, scenario_file]) as od, \
             _ui.Progress("validate: comparisons", n_variants * (len(runs) + len(held)), "comparisons") as bar:
         for role, group in (("case", runs), ("holdout", held)):
             for run in group:
-                variants = [(1.0, "uncalibrated")] if cal is not None else []
-                variants.append((xi_used, "calibrated" if cal is not None else "model"))
-                done = []
-                for x, tag in variants:
-                    cmp = compare_run(run, x, plan, label=f"{run.case.name} [{role}, {tag}, xi={x:.3f}]")
+                fs, fs_params = spill[str(run.folder)]
+                ratio = [(1.0, "uncalibrated", f"xi={1.0:.3f}")] if cal is not None else []
+                ratio.append((xi_used, "calibrated" if cal is not None else "model", f"xi={xi_used:.3f}"))
+                spill_variant = [(fs, "flight_spill", f"flight_spill beta={fs.surcharge_speed_ratio:.3f}")]
+                variants = spill_variant + ratio if own == "flight_spill" else ratio + spill_variant
+                done = {}
+                for x, tag, name in variants:
+                    cmp = compare_run(run, x, plan, label=f"{run.case.name} [{role}, {tag}, {name}]")
                     _check_samples(cmp, run, "CASE_DIR" if role == "case" else "--holdout", whole_run)
-                    done.append(cmp)
+                    done[tag] = cmp
                     echo(format_table4(cmp.stats, title="\n" + cmp.label, units=_units()))
                     arr = ", ".join(f"{a.difference_s:+.2f}" for a in cmp.arrival)
                     echo(f"plateau: DEM {cmp.plateau.dem_kg_per_m:.1f} kg/m, model "
@@ -366,28 +385,43 @@ def validate_cmd(case_dirs, do_calibrate, holdout, xi, cal_file, dispersion_test
                     tab = table4_frame(cmp.stats, label=cmp.label)
                     tab.insert(1, "case_folder", str(run.folder))
                     tab.insert(2, "role", role)
-                    tab.insert(3, "xi", x)
+                    tab.insert(3, "transport_model", cmp.transport["transport_model"])
+                    tab.insert(4, "xi", x if tag != "flight_spill" else float("nan"))
+                    tab.insert(5, "surcharge_speed_ratio", fs.surcharge_speed_ratio if tag == "flight_spill" else float("nan"))
+                    tab.insert(6, "flight_held_load_kg_per_m",
+                               fs.flight_held_load_kg_per_m if tag == "flight_spill" else float("nan"))
+                    tab.insert(7, "spill_transition_kg_per_m",
+                               fs.spill_transition_kg_per_m if tag == "flight_spill" else float("nan"))
                     frames.append(tab)
                     summaries.append(cmp.summary())
                     stem = f"{_safe(run.case.name)}_{role}_{tag}"
-                    for name, p in cmp.pairs.items():
-                        write_csv(od.file(f"{stem}_{name}.csv"),
+                    for name_, p in cmp.pairs.items():
+                        write_csv(od.file(f"{stem}_{name_}.csv"),
                                   pd.DataFrame({"coord": p.coord, "group": p.group, "model": p.model, "dem": p.dem}),
-                                  header_comment=f"{name} [{p.unit}] model vs DEM; coord = time [s] or x [m]")
+                                  header_comment=f"{name_} [{p.unit}] model vs DEM; coord = time [s] or x [m]")
                     if not no_figures and tag != "uncalibrated":
                         comparison_figures(cmp, od.path, stem)
                     bar.advance()
-                prot = _protocol(run, [(f"xi={x:.3f}", x) for x, _ in variants], floor)
+                prot = _protocol(run, [(name, x) for x, _, name in variants], floor)
                 echo(format_protocol(prot, title=f"\n{run.case.name} [{role}]: validation protocol (error = model - DEM)"
                                      + ("" if floor is not None else "; no noise floor (--noise-floor)")))
                 protocols.append({"case_folder": str(run.folder), "role": role,
                                   "models": {k: [r.to_dict() for r in v] for k, v in prot.items()}})
-                if len(done) == 2:
-                    echo(format_side_by_side(done[0].stats, done[1].stats, labels=("xi=1", f"xi={xi_used:.3f}"),
-                                                   title=f"\n{run.case.name} [{role}]: uncalibrated vs calibrated"))
+                ratio_tag = "calibrated" if cal is not None else "model"
+                echo(format_side_by_side(done["flight_spill"].stats, done[ratio_tag].stats,
+                                         labels=("spill", f"xi={xi_used:.3f}"),
+                                         title=f"\n{run.case.name} [{role}]: flight spill vs constant ratio"))
+                if cal is not None:
+                    echo(format_side_by_side(done["uncalibrated"].stats, done["calibrated"].stats,
+                                             labels=("xi=1", f"xi={xi_used:.3f}"),
+                                             title=f"\n{run.case.name} [{role}]: uncalibrated vs calibrated"))
         write_csv(od.file("table4.csv"), pd.concat(frames, ignore_index=True),
                   header_comment="Table-4 statistics (Lu et al. 2025) of the 1-D model vs DEM")
-        payload = {"xi": xi_used, "comparisons": summaries, "protocol": protocols, "noise_floor": floor}
+        payload = {"xi": xi_used, "comparisons": summaries, "protocol": protocols, "noise_floor": floor,
+                   "scenario_source": scenario_source, "scenario_transport_model": own,
+                   "transport_models": {
+                       "flight_spill": {k: {"value": v[0], "source": v[1]} for k, v in params0.items()},
+                       "constant_ratio": {"coal_velocity_ratio": {"value": xi_used, "source": source}}}}
         if cal is not None:
             write_calibration(od.file("calibration.json"), cal)
             payload["calibration"] = cal.to_dict()
@@ -399,6 +433,28 @@ def validate_cmd(case_dirs, do_calibrate, holdout, xi, cal_file, dispersion_test
         write_json(od.file("validation.json"), payload)
     echo(f"\nwrote {out}/table4.csv, validation.json" + (", calibration.json" if cal else "")
          + f", {LOG_FILE}" + ("" if no_figures else " and figures"))
+
+
+def _validation_scenario(path, run):
+    """The scenario whose transport models validate scores, and where it comes from.
+
+    ``--scenario FILE``; else the scenario the case was derived from (its manifest's ``scenario``);
+    else the embedded case study. A bad file or stored scenario is bad input naming it.
+    """
+    from scraperflow.scenario import case_study, load_scenario, scenario_from_dict
+
+    if path is not None:
+        try:
+            return load_scenario(path), str(path)
+        except InputError as err:
+            raise InputError(f"--scenario: {err}") from None
+    stored = (run.manifest or {}).get("scenario")
+    if isinstance(stored, dict):
+        try:
+            return scenario_from_dict(stored), f"stored in {run.folder}/manifest.json"
+        except InputError as err:
+            raise InputError(f"CASE_DIR {run.folder}: the scenario in manifest.json: {err}") from None
+    return case_study(), "the embedded case study (the case manifest stores none)"
 
 
 def _protocol(run, models, floor) -> dict:

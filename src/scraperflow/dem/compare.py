@@ -106,9 +106,57 @@ def model_sources(case: DemCase) -> list[DrumSource]:
     return [DrumSource(rate_kg_per_s=qa, **kw), DrumSource(rate_kg_per_s=q - qa, t_end_s=case.feed_end_s, **kw)]
 
 
-def steady_load_kg_per_m(case: DemCase, xi: float) -> float:
-    """Steady load downstream of the source Q/(ξ v_j − σ v_q) [kg/m] (docs/model.md §3.3c)."""
+def steady_load_kg_per_m(case: DemCase, xi: "float | FlightSpill") -> float:
+    """Steady load downstream of the source [kg/m] (docs/model.md §3.3c, §3.5).
+
+    Q/(ξ v_j − σ v_q) for the constant ratio ξ; for a flight-spill closure the root q of
+    f(q) − σ v_q q = Q (:meth:`FlightSpill.steady_load`).
+    """
+    if isinstance(xi, FlightSpill):
+        return float(xi.steady_load(case.feed_rate_kg_per_s, case.chain_speed_m_per_s, case.haulage_speed_m_per_s,
+                                    case.direction))
     return case.feed_rate_kg_per_s / (xi * case.chain_speed_m_per_s - case.direction * case.haulage_speed_m_per_s)
+
+
+#: Bed packing of the DEM deck, ρ_b = 0.55 ρ_coal (the insertion-box height and
+#: :data:`scraperflow.scenario.DEM_FLIGHT_HELD_LOAD_KG_PER_M` use it).
+DEM_BED_PACKING = 0.55
+
+
+def case_flight_held_load_kg_per_m(case: DemCase) -> float:
+    """The load the case's flights hold, ρ_b b_p h_f = 0.55 ρ_coal b_p h_f [kg/m]."""
+    return DEM_BED_PACKING * case.materials.coal_density_kg_per_m3 * case.pan_width_m * case.flight_height_m
+
+
+def case_flight_spill(case: DemCase, scenario) -> tuple[FlightSpill, dict]:
+    """The scenario's flight-spill closure on a DEM case, and where each parameter comes from.
+
+    β is ``coal.surcharge_speed_ratio`` (its default: the DEM calibration's 0.749). M* and δ are
+    ``coal.flight_held_load_kg_per_m`` and ``coal.spill_transition_kg_per_m`` when the scenario
+    gives them; otherwise the DEM calibration (M* = 0, δ = 2.878 ρ_b b_p h_f) scaled to the flights
+    of the case (:func:`case_flight_held_load_kg_per_m`), as the scenario scales it to a face.
+
+    Returns
+    -------
+    (FlightSpill, dict)
+        The closure, and ``{"surcharge_speed_ratio": (value, source), ...}``.
+    """
+    from scraperflow.scenario import (DEFAULT_HELD_LOAD_RATIO, DEFAULT_SURCHARGE_SPEED_RATIO,
+                                      DEFAULT_TRANSITION_RATIO)
+
+    coal = scenario.coal
+    held_load = case_flight_held_load_kg_per_m(case)
+    beta = (coal.surcharge_speed_ratio, "coal.surcharge_speed_ratio"
+            + (", the default: the DEM calibration" if coal.surcharge_speed_ratio == DEFAULT_SURCHARGE_SPEED_RATIO else "")) \
+        if coal.surcharge_speed_ratio is not None else (DEFAULT_SURCHARGE_SPEED_RATIO, "the DEM calibration")
+    ms = (coal.flight_held_load_kg_per_m, "coal.flight_held_load_kg_per_m") if coal.flight_held_load_kg_per_m \
+        is not None else (DEFAULT_HELD_LOAD_RATIO * held_load, f"DEM calibration × this case's ρ_b b_p h_f "
+                                                               f"{held_load:.1f} kg/m")
+    delta = (coal.spill_transition_kg_per_m, "coal.spill_transition_kg_per_m") if coal.spill_transition_kg_per_m \
+        is not None else (DEFAULT_TRANSITION_RATIO * held_load, f"DEM calibration × this case's ρ_b b_p h_f "
+                                                                f"{held_load:.1f} kg/m")
+    closure = FlightSpill(float(beta[0]), float(ms[0]), float(delta[0]))
+    return closure, {"surcharge_speed_ratio": beta, "flight_held_load_kg_per_m": ms, "spill_transition_kg_per_m": delta}
 
 
 @dataclass(frozen=True)
@@ -435,7 +483,7 @@ class Comparison:
     label : str
         Name of the comparison.
     xi : float
-        Coal velocity ratio ξ of the model [-].
+        Coal velocity ratio ξ of the constant-ratio model, or β of the flight-spill closure [-].
     dispersion_m2_per_s : float
         Post-hoc dispersion D of the model field [m²/s].
     pairs : dict of str to SeriesPair
@@ -452,6 +500,8 @@ class Comparison:
         Measured coal speed ÷ chain speed.
     plan : SamplingPlan
         Sampling used.
+    transport : dict
+        The transport model and its parameters (``transport_model`` and β, M*, δ or ξ).
     """
 
     label: str
@@ -466,14 +516,15 @@ class Comparison:
     plan: SamplingPlan
     samples: DemSamples = field(repr=False)
     model: ModelSeries = field(repr=False)
+    transport: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
-        """JSON-able summary (statistics, arrival, plateau, mass balance, speeds, sampling)."""
+        """JSON-able summary (statistics, arrival, plateau, mass balance, speeds, sampling, transport model)."""
         return {"label": self.label, "xi": self.xi, "dispersion_m2_per_s": self.dispersion_m2_per_s,
                 "stats": {k: v.to_dict() for k, v in self.stats.items()},
                 "arrival": [a.to_dict() for a in self.arrival], "plateau": self.plateau.to_dict(),
                 "mass_balance": self.mass_balance, "speed_ratio": self.speed_ratio.to_dict(),
-                "sampling": self.plan, "case_folder": str(self.samples.run.folder)}
+                "sampling": self.plan, "case_folder": str(self.samples.run.folder), "transport": self.transport}
 
 
 def plateau_kg_per_m(samples: DemSamples, ms: ModelSeries, q_model: float) -> Plateau:
@@ -541,16 +592,17 @@ def _stats(p: SeriesPair, case: DemCase | None = None, plan: SamplingPlan | None
                            block=bootstrap_block(p.name, case, plan), rng=np.random.default_rng(BOOTSTRAP_SEED))
 
 
-def compare_run(run: DemRun | DemSamples, xi: float, plan: SamplingPlan = DEFAULT_PLAN, *,
+def compare_run(run: DemRun | DemSamples, xi: "float | FlightSpill", plan: SamplingPlan = DEFAULT_PLAN, *,
                 dispersion_m2_per_s: float = 0.0, label: str | None = None) -> Comparison:
-    """Compare a DEM run with the 1-D model of ratio ``xi``: the three Table-4 series.
+    """Compare a DEM run with the 1-D model of a transport closure: the three Table-4 series.
 
     Parameters
     ----------
     run : DemRun or DemSamples
         A finished case (:func:`scraperflow.dem.readers.read_case`) or its samples.
-    xi : float
-        Coal velocity ratio ξ = v_c/v_j of the model [-].
+    xi : float or FlightSpill
+        Coal velocity ratio ξ = v_c/v_j of the constant-ratio model [-], or a flight-spill
+        closure (the model then runs the flight-spill finite volumes, :func:`model_field`).
     plan : SamplingPlan
         Sampling of the series (ignored when ``run`` is already a DemSamples).
     dispersion_m2_per_s : float
@@ -561,7 +613,7 @@ def compare_run(run: DemRun | DemSamples, xi: float, plan: SamplingPlan = DEFAUL
     samples = run if isinstance(run, DemSamples) else dem_samples(run, plan)
     run, plan = samples.run, samples.plan
     case = run.case
-    fld = run_model(case, xi, plan, dispersion_m2_per_s)
+    fld = model_field(case, xi if isinstance(xi, FlightSpill) else float(xi), plan, dispersion_m2_per_s)
     ms = model_series(samples, fld)
     pairs = series_pairs(samples, ms)
     stats: dict[str, ComparisonStats] = {k: _stats(p, case, plan) for k, p in pairs.items()}
@@ -577,5 +629,10 @@ def compare_run(run: DemRun | DemSamples, xi: float, plan: SamplingPlan = DEFAUL
     v_dump = run.downstream_speed_m_per_s(0.5 * case.duration_s)
     speed = SpeedRatio(bed_mean=_finite_mean(v_sens) / case.chain_speed_m_per_s,
                        downstream_mean=_finite_mean(v_dump) / case.chain_speed_m_per_s)
-    return Comparison(label or case.name, float(xi), float(dispersion_m2_per_s), pairs, stats, arrival, plateau,
-                      run.mass_balance(), speed, plan, samples, ms)
+    transport = ({"transport_model": "flight_spill", "surcharge_speed_ratio": xi.surcharge_speed_ratio,
+                  "flight_held_load_kg_per_m": xi.flight_held_load_kg_per_m,
+                  "spill_transition_kg_per_m": xi.spill_transition_kg_per_m} if isinstance(xi, FlightSpill)
+                 else {"transport_model": "constant_ratio", "coal_velocity_ratio": float(xi)})
+    ratio = xi.surcharge_speed_ratio if isinstance(xi, FlightSpill) else float(xi)
+    return Comparison(label or case.name, float(ratio), float(dispersion_m2_per_s), pairs, stats, arrival, plateau,
+                      run.mass_balance(), speed, plan, samples, ms, transport)

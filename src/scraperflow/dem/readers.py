@@ -13,6 +13,7 @@ balance against the inserted mass and the mass-weighted coal speed.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from dataclasses import dataclass
@@ -379,6 +380,14 @@ class DemRun:
         return np.array(out)
 
 
+def _found(folder: Path) -> str:
+    """What a folder without a manifest does hold (engine outputs, dumps), for the refusal."""
+    sensors = folder / SENSOR_FILE
+    n_dumps = len(list(folder.glob(DUMP_PATTERN)))
+    have = ([str(SENSOR_FILE)] if sensors.is_file() else []) + ([f"{n_dumps} particle dump(s)"] if n_dumps else [])
+    return f" (it holds {', '.join(have)})" if have else " (and no engine outputs: post/sensors.txt, post/dump.*.txt)"
+
+
 def read_case(folder: str | Path, *, dumps: bool = True, on_dump=None) -> DemRun:
     """Read a case folder written by :func:`scraperflow.dem.runner.run_case`.
 
@@ -400,12 +409,29 @@ def read_case(folder: str | Path, *, dumps: bool = True, on_dump=None) -> DemRun
     folder = Path(folder)
     mpath = folder / MANIFEST_FILE
     if not mpath.is_file():
-        raise DemOutputError(f"{folder}: no {MANIFEST_FILE} (not a scraperflow DEM case folder?)")
+        raise DemOutputError(f"{folder}: no {MANIFEST_FILE}{_found(folder)}; the manifest holds the case inputs "
+                             "(its 'case' block: geometry, speeds, feed, sensor windows) and 'timestep_s', which the "
+                             "engine's outputs do not; every case folder of 'scraperflow dem run' (0.1 and later) "
+                             "has one")
     try:
         manifest = json.loads(mpath.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as err:
+        raise DemOutputError(f"{mpath}: unreadable manifest ({err})") from None
+    if not isinstance(manifest, dict):
+        raise DemOutputError(f"{mpath}: unreadable manifest (not a JSON object)")
+    missing = [k for k in ("case", "timestep_s") if k not in manifest]
+    if missing:
+        raise DemOutputError(f"{mpath}: the manifest has no {' and no '.join(repr(k) for k in missing)}")
+    if isinstance(manifest["case"], dict):  # every case key has a default: a key added after 0.1 reads as off
+        known = {f.name for f in dataclasses.fields(DemCase)}
+        extra = [k for k in manifest["case"] if k not in known]
+        if extra:
+            raise DemOutputError(f"{mpath}: the manifest's case block has keys this version does not know: "
+                                 f"{', '.join(extra)}")
+    try:
         case = DemCase.from_dict(manifest["case"])
         dt = float(manifest["timestep_s"])
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+    except (KeyError, TypeError, ValueError) as err:
         raise DemOutputError(f"{mpath}: unreadable manifest ({err})") from None
     if manifest.get("status") != "completed":
         raise DemOutputError(f"{folder}: the run did not complete (status {manifest.get('status')!r}"

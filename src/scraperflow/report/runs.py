@@ -406,6 +406,13 @@ def _validate(folder: Path, doc: dict, key: str) -> LoadedRun:
                         "(MAD and quantile errors in the unit of each quantity).")
     sec.settings = [("coal velocity ratio ξ", f"{fmt(doc.get('xi'))} -"),
                     ("comparisons", str(len(doc.get("comparisons") or [])))]
+    models = doc.get("transport_models") or {}
+    if models:
+        sec.settings.insert(0, ("scenario's transport model", f"{doc.get('scenario_transport_model', '—')} "
+                                                              f"({doc.get('scenario_source', '—')})"))
+        for name, params in models.items():
+            sec.settings.append((f"{name} parameters", ", ".join(
+                f"{k} {fmt((v or {}).get('value'))} ({(v or {}).get('source', '—')})" for k, v in params.items())))
     cal = doc.get("calibration")
     if isinstance(cal, dict) and cal.get("xi") is not None:
         sec.settings.append(("calibrated ξ", f"{fmt(cal.get('xi'))} -"))

@@ -53,7 +53,7 @@ def test_report_loads_in_chromium(rendered):
     checks = json.loads(m.group(1).replace("&quot;", '"').replace("&amp;", "&"))
     assert checks["ready"] is True
     assert checks["errors"] == []
-    assert len(checks["images"]) == rep.figure_count == 21
+    assert len(checks["images"]) == rep.figure_count == 25  # validate: 4 figures per transport model
     bad = [im["src"] for im in checks["images"] if not (im["complete"] and im["w"] > 0 and im["h"] > 0)]
     assert not bad, f"images not decoded: {bad}"
     assert checks["tables"] == rep.table_keys

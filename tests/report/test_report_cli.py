@@ -33,7 +33,7 @@ def test_report_of_every_kind_is_self_contained(run_dirs, tmp_path):
     # one file: no external resources; every figure is a data URI
     assert not re.search(r'(src|href)="(?!data:|#|https://doi)', html)
     assert "<link" not in html
-    assert html.count('src="data:image/png;base64,') == 3 + 3 + 5 + 4 + 3 + 3
+    assert html.count('src="data:image/png;base64,') == 3 + 3 + 5 + 2 * 4 + 3 + 3  # validate: 4 per transport model
     for key in ("summary-equipment", "summary-points", "summary-checks", "run1-results", "run2-table8", "run2-front",
                 "run3-anova", "run3-coefficients", "run4-table4", "run5-parameters", "run5-derived", "run5-fit",
                 "run5-passes", "run6-totals", "run6-stages", "run6-constraints"):
@@ -137,8 +137,13 @@ def test_unreadable_folder_exits_2(run_dirs, tmp_path, monkeypatch):
 def test_validate_section_lists_the_three_table4_quantities(run_dirs):
     rep = build_report([run_dirs["validate"]], timestamp=False)
     t4 = rep.sections[0].tables[0]
+    # both transport models, the scenario's own (flight spill) first, each with the three quantities
     assert t4.key == "run1-table4" and [r[1].text for r in t4.rows] == ["total coal [kg]", "spatial [kg/m]",
-                                                                        "sensors [kg]"]
+                                                                        "sensors [kg]"] * 2
+    assert "flight_spill" in t4.rows[0][0].text and "xi=" in t4.rows[3][0].text
+    settings = dict(rep.sections[0].settings)
+    assert settings["scenario's transport model"].startswith("flight_spill")
+    assert "surcharge_speed_ratio 0.749" in settings["flight_spill parameters"]
 
 
 def test_calibrate_section(run_dirs):

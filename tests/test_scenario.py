@@ -85,8 +85,6 @@ BAD = [
     ({"optimization": {"population_size": 101}}, "optimization.population_size", "even"),
     ({"limits": {"sa_min_mm2": 20000.0}}, "limits.sa_min_mm2", "[mm²]"),
     ({"schema_version": 3}, "schema_version", "1 or 2"),
-    ({"numerics": {"quasi_steady_samples": 201}}, "numerics.quasi_steady_samples", "removed in scenario schema 2"),
-    ({"lump": {"picks_per_line": 2}}, "lump.picks_per_line", "removed in scenario schema 2"),
     ({"face": {"lenght_m": 300.0}}, "face.lenght_m", "did you mean 'length_m'"),
     ({"drives": {"drive_split": "tail"}}, "drives.drive_split", "'shared' or 'head'"),
 ]
@@ -161,14 +159,6 @@ def test_paper_faithful_sets_the_constant_ratio_with_xi_one():
 
 
 SPILL_BAD = [
-    ({"coal": {"transport_model": "constant_ratio", "surcharge_speed_ratio": 0.8}}, "coal.surcharge_speed_ratio",
-     "flight-spill closure only"),
-    ({"coal": {"transport_model": "constant_ratio", "flight_held_load_kg_per_m": 100.0}},
-     "coal.flight_held_load_kg_per_m", "[kg/m]"),
-    ({"coal": {"transport_model": "constant_ratio", "spill_transition_kg_per_m": 50.0}},
-     "coal.spill_transition_kg_per_m", "transport_model"),
-    ({"coal": {"transport_model": "flight_spill", "coal_velocity_ratio": 0.85}}, "coal.coal_velocity_ratio",
-     "no effect"),
     ({"coal": {"transport_model": "flight_spill", "surcharge_speed_ratio": 1.2}}, "coal.surcharge_speed_ratio",
      "[dimensionless]"),
     ({"coal": {"transport_model": "flight_spill", "flight_held_load_kg_per_m": -1.0}},
@@ -186,3 +176,93 @@ def test_flight_spill_keys_validated_by_name(data, field, text):
         scenario_from_dict(data)
     assert info.value.field == field
     assert field in str(info.value) and text in str(info.value)
+
+
+# ------------------------------------------------------------------------- schema-1 files, export and switch
+def _warnings(caplog):
+    return [r.getMessage() for r in caplog.records if r.levelname == "WARNING" and r.name.startswith("scraperflow")]
+
+
+def test_schema1_file_without_transport_model_is_told_the_default_and_how_to_keep_0_1(caplog):
+    with caplog.at_level("WARNING", logger="scraperflow"):
+        s = scenario_from_dict({"schema_version": 1, "face": {"length_m": 300.0}})
+    assert s.coal.transport_model == "flight_spill"
+    (w,) = _warnings(caplog)
+    assert 'coal.transport_model = "flight_spill"' in w and "0.749" in w
+    assert 'to keep the 0.1 behaviour set coal.transport_model = "constant_ratio"' in w
+
+
+@pytest.mark.parametrize("data", [
+    {"schema_version": 1, "coal": {"transport_model": "constant_ratio"}},  # names it: nothing to say
+    {"schema_version": 2},  # this version's files: the default is documented
+    {"face": {"length_m": 300.0}},
+])
+def test_no_transport_warning_when_the_file_names_the_model_or_is_schema_2(data, caplog):
+    with caplog.at_level("WARNING", logger="scraperflow"):
+        scenario_from_dict(data)
+    assert not _warnings(caplog)
+
+
+@pytest.mark.parametrize("section, key, value", [("numerics", "quasi_steady_samples", 201), ("lump", "picks_per_line", 2)])
+def test_removed_keys_without_effect_are_ignored_with_a_warning(section, key, value, caplog):
+    data = {"schema_version": 1, "coal": {"transport_model": "constant_ratio"}, section: {key: value}}
+    with caplog.at_level("WARNING", logger="scraperflow"):
+        s = scenario_from_dict(data)
+    (w,) = _warnings(caplog)
+    assert w.startswith(f"{section}.{key} ignored: removed in scenario schema 2") and "delete the key" in w
+    assert s == scenario_from_dict({"coal": {"transport_model": "constant_ratio"}})
+    assert key in data[section]  # the caller's mapping is not changed
+
+
+def test_a_removed_key_that_had_an_effect_is_still_refused(monkeypatch):
+    import scraperflow.scenario as sc
+
+    monkeypatch.setattr(sc, "REMOVED_KEYS_WITH_EFFECT", frozenset({("lump", "picks_per_line")}))
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict({"lump": {"picks_per_line": 2}})
+    assert info.value.field == "lump.picks_per_line"
+
+
+def test_export_then_switch_to_the_constant_ratio_by_editing_one_key(tmp_path, caplog):
+    """`scenario export` writes beta for flight spill; editing only coal.transport_model must load."""
+    text = scenario_to_toml(case_study())
+    assert "surcharge_speed_ratio = 0.749" in text
+    edited = text.replace('transport_model = "flight_spill"', 'transport_model = "constant_ratio"')
+    assert edited != text
+    (tmp_path / "s.toml").write_text(edited)
+    with caplog.at_level("WARNING", logger="scraperflow"):
+        s = load_scenario(tmp_path / "s.toml")
+    assert s.coal.transport_model == "constant_ratio" and s.coal.surcharge_speed_ratio is None
+    (w,) = _warnings(caplog)
+    assert "coal.surcharge_speed_ratio = 0.749 ignored" in w and "flight-spill closure only" in w
+    # the loaded scenario no longer holds it: its own export is clean and reads back without a word
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="scraperflow"):
+        assert scenario_from_dict(tomllib.loads(scenario_to_toml(s))) == s
+    assert not _warnings(caplog)
+    assert s == case_study("constant_ratio")
+
+
+def test_export_then_switch_to_flight_spill_by_editing_one_key(tmp_path, caplog):
+    data = case_study("constant_ratio").model_dump(mode="json")
+    data["coal"]["coal_velocity_ratio"] = 0.85
+    text = scenario_to_toml(scenario_from_dict(data))
+    edited = text.replace('transport_model = "constant_ratio"', 'transport_model = "flight_spill"')
+    (tmp_path / "s.toml").write_text(edited)
+    with caplog.at_level("WARNING", logger="scraperflow"):
+        s = load_scenario(tmp_path / "s.toml")
+    assert s.coal.transport_model == "flight_spill" and s.coal.coal_velocity_ratio == 1.0
+    assert s.coal.surcharge_speed_ratio == 0.749
+    (w,) = _warnings(caplog)
+    assert "coal.coal_velocity_ratio = 0.85 ignored" in w
+
+
+@pytest.mark.parametrize("coal, key", [
+    ({"transport_model": "constant_ratio", "flight_held_load_kg_per_m": 100.0}, "flight_held_load_kg_per_m"),
+    ({"transport_model": "constant_ratio", "spill_transition_kg_per_m": 50.0}, "spill_transition_kg_per_m"),
+])
+def test_other_models_keys_are_ignored_by_name(coal, key, caplog):
+    with caplog.at_level("WARNING", logger="scraperflow"):
+        s = scenario_from_dict({"coal": coal})
+    assert getattr(s.coal, key) is None
+    assert any(f"coal.{key}" in w and "ignored" in w for w in _warnings(caplog))

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import difflib
+import logging
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -42,15 +43,28 @@ from scraperflow.params import (
 #: Version of the scenario schema. 2: removed ``numerics.quasi_steady_samples`` and
 #: ``lump.picks_per_line`` (neither had an effect); modes are closed enumerations.
 SCENARIO_SCHEMA_VERSION = 2
-#: Schema versions this loader reads (a version-1 file is read as version 2 unless it sets a removed key).
+#: Schema versions this loader reads (a version-1 file is read as version 2; its removed keys are ignored with a
+#: warning, and it is told the transport-model default when it does not name one).
 READABLE_SCHEMA_VERSIONS = (1, 2)
-#: Keys removed from the schema, with the version that removed them and why.
+#: Keys removed from the schema, with the version that removed them and why. Neither had an
+#: effect, so a file that still sets one is read with a warning and the key ignored (a removed
+#: key that had an effect would be refused: its file's results would change silently).
 REMOVED_KEYS: dict[tuple[str, str], str] = {
     ("numerics", "quasi_steady_samples"): "removed in scenario schema 2: the fast evaluator integrates exactly "
                                           "on event times, so the sample count had no effect; delete the key",
     ("lump", "picks_per_line"): "removed in scenario schema 2: N1 enters only the maximum chip thickness, "
                                 "which no lump model uses; delete the key",
 }
+#: Removed keys that changed results when they were read: refused, never ignored.
+REMOVED_KEYS_WITH_EFFECT: frozenset[tuple[str, str]] = frozenset()
+#: What a schema-1 file that does not name its transport model is told (0.1 had only the constant ratio).
+SCHEMA1_TRANSPORT_WARNING = (
+    "scenario schema 1 without coal.transport_model: the default of this version applies, "
+    "coal.transport_model = \"flight_spill\" (beta = coal.surcharge_speed_ratio, default 0.749, the DEM "
+    "calibration), where 0.1 moved the coal at the constant ratio xi = coal.coal_velocity_ratio; to keep the 0.1 "
+    "behaviour set coal.transport_model = \"constant_ratio\"")
+
+log = logging.getLogger("scraperflow.scenario")
 
 
 #: Transport model of the ``physical`` profile (the scenario default; docs/model.md §10): the
@@ -161,26 +175,46 @@ class Coal(_Section):
 
     @model_validator(mode="before")
     @classmethod
-    def _default_beta(cls, data):
-        """With flight spill an absent β takes its default, so files and exports carry it explicitly."""
-        if isinstance(data, dict) and str(data.get("transport_model", PHYSICAL_TRANSPORT_MODEL)) == "flight_spill" \
-                and data.get("surcharge_speed_ratio") is None:
-            data = {**data, "surcharge_speed_ratio": DEFAULT_SURCHARGE_SPEED_RATIO}
-        return data
+    def _keys_of_the_model(cls, data):
+        """Keys the other transport model reads are ignored with a warning; an absent β takes its default.
 
-    @model_validator(mode="after")
-    def _keys_of_the_model(self):
-        if self.transport_model is TransportModel.CONSTANT_RATIO:
-            for key in FLIGHT_SPILL_KEYS:
-                if getattr(self, key) is not None:
-                    raise ValueError(f"{key}|is read by the flight-spill closure only and has no effect with "
-                                     "coal.transport_model = \"constant_ratio\"; set coal.transport_model = "
-                                     "\"flight_spill\" or remove the key")
-        elif self.coal_velocity_ratio != 1.0:
-            raise ValueError("coal_velocity_ratio|is the constant-ratio ξ and has no effect with coal.transport_model "
-                             "= \"flight_spill\" (its speed ratio is coal.surcharge_speed_ratio); set "
-                             "coal.transport_model = \"constant_ratio\" or remove the key")
-        return self
+        So an exported file switches its model by editing ``coal.transport_model`` alone: with
+        ``"constant_ratio"`` the flight-spill keys an export wrote (β, and M*, δ if set) are
+        ignored, with ``"flight_spill"`` a ξ ≠ 1 is. The loaded scenario no longer holds them, so
+        its own export is clean. With flight spill an absent β takes its default, so files and
+        exports carry it explicitly.
+        """
+        if not isinstance(data, dict):
+            return data
+        def valid(key):  # an invalid value is refused by its range below, never ignored
+            v = data.get(key)
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+                return False
+            for m in cls.model_fields[key].metadata:
+                for attr, ok in (("ge", v >= getattr(m, "ge", v)), ("le", v <= getattr(m, "le", v)),
+                                 ("gt", v > getattr(m, "gt", v - 1)), ("lt", v < getattr(m, "lt", v + 1))):
+                    if hasattr(m, attr) and not ok:
+                        return False
+            return True
+
+        model = str(data.get("transport_model", PHYSICAL_TRANSPORT_MODEL))
+        if model == TransportModel.CONSTANT_RATIO.value:
+            unused = [k for k in FLIGHT_SPILL_KEYS if data.get(k) is not None and valid(k)]
+            if unused:
+                log.warning("coal: " + ", ".join(f"coal.{k} = {data[k]!r}" for k in unused)
+                            + " ignored: read by the flight-spill closure only, and coal.transport_model = "
+                              "\"constant_ratio\" (remove the key, or set coal.transport_model = \"flight_spill\")")
+                data = {**data, **{k: None for k in unused}}
+        elif model == TransportModel.FLIGHT_SPILL.value:
+            xi = data.get("coal_velocity_ratio")
+            if valid("coal_velocity_ratio") and xi != 1.0:
+                log.warning(f"coal: coal.coal_velocity_ratio = {xi!r} ignored: it is the constant-ratio ξ, and "
+                            "coal.transport_model = \"flight_spill\" (its speed ratio is coal.surcharge_speed_ratio; "
+                            "set coal.transport_model = \"constant_ratio\" to use ξ)")
+                data = {**data, "coal_velocity_ratio": 1.0}
+            if data.get("surcharge_speed_ratio") is None:
+                data = {**data, "surcharge_speed_ratio": DEFAULT_SURCHARGE_SPEED_RATIO}
+        return data
 
 
 class Shearer(_Section):
@@ -545,11 +579,23 @@ def _did_you_mean(loc: list[str]) -> str:
     return f"; did you mean {close[0]!r}?" if close else ""
 
 
-def _refuse_removed_keys(data: dict[str, Any]) -> None:
+def _removed_keys(data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` without the removed keys that had no effect (each warned); a removed key that had one is refused."""
     for (section, key), why in REMOVED_KEYS.items():
         sec = data.get(section)
         if isinstance(sec, dict) and key in sec:
-            raise ScenarioError(f"{section}.{key}", why, text=f"{section}.{key}: {why}")
+            if (section, key) in REMOVED_KEYS_WITH_EFFECT:
+                raise ScenarioError(f"{section}.{key}", why, text=f"{section}.{key}: {why}")
+            log.warning(f"{section}.{key} ignored: {why}")
+            data = {**data, section: {k: v for k, v in sec.items() if k != key}}
+    return data
+
+
+def _schema1_transport(data: dict[str, Any]) -> None:
+    """Warn a schema-1 file that does not name its transport model which default now applies."""
+    coal = data.get("coal")
+    if data.get("schema_version") == 1 and not (isinstance(coal, dict) and "transport_model" in coal):
+        log.warning(SCHEMA1_TRANSPORT_WARNING)
 
 
 def _format_validation_error(err: ValidationError) -> ScenarioError:
@@ -593,7 +639,8 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         Naming the dotted field path and its unit for every invalid value.
     """
     if isinstance(data, dict):
-        _refuse_removed_keys(data)
+        data = _removed_keys(data)
+        _schema1_transport(data)
     try:
         return Scenario.model_validate(data)
     except ValidationError as err:

@@ -44,6 +44,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
     doc = tomlkit.document()
     doc.add(tomlkit.comment("scraperflow scenario. Every key carries its unit as a suffix; unknown keys are errors."))
     doc.add(tomlkit.comment("Omitted keys take the case-study defaults (docs/model.md §11)."))
+    doc.add(tomlkit.comment("To switch the transport model edit coal.transport_model alone: the keys only the other "
+                            "model reads are then ignored, with a warning."))
     sections = []
     for key, value in data.items():
         if isinstance(value, dict):

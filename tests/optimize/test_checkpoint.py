@@ -99,3 +99,92 @@ def test_cli_run_killed_by_sigkill_resumes_to_the_same_front(tmp_path):
     a = (tmp_path / "ref" / "pareto_front.csv").read_bytes()
     b = (tmp_path / "resumed" / "pareto_front.csv").read_bytes()
     assert a == b
+
+
+# ------------------------------------------------------------------ --resume FILE takes the run's settings
+def _cli(*args):
+    from click.testing import CliRunner
+
+    from scraperflow.cli import main
+
+    return CliRunner().invoke(main, ["-q", "optimize", *map(str, args)])
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """A run with non-default settings and a scenario file, checkpointed, and its outputs."""
+    tmp = tmp_path_factory.mktemp("saved")
+    sc = tmp / "face.toml"
+    sc.write_text('schema_version = 2\n[face]\nlength_m = 300.0\n')
+    ck = tmp / "run.npz"
+    r = _cli(sc, "--pop", 12, "--gens", 6, "--seed", 3, "--profile", "paper_faithful", "--checkpoint", ck,
+             "--checkpoint-every", 2, "--out", tmp / "ref")
+    assert r.exit_code == 0, r.output
+    return tmp, sc, ck
+
+
+def test_resume_alone_takes_every_setting_from_the_checkpoint(saved):
+    tmp, sc, ck = saved
+    r = _cli("--resume", ck, "--out", tmp / "again")
+    assert r.exit_code == 0, r.output
+    assert (tmp / "again" / "pareto_front.csv").read_bytes() == (tmp / "ref" / "pareto_front.csv").read_bytes()
+    import json
+
+    doc = json.loads((tmp / "again" / "optimize_run.json").read_text())
+    assert doc["profile"] == "paper_faithful" and doc["scenario_source"] == str(sc)
+    assert doc["settings"]["population_size"] == 12 and doc["settings"]["seed"] == 3
+
+
+def test_resume_with_the_same_settings_typed_again_is_accepted(saved):
+    tmp, sc, ck = saved
+    r = _cli(sc, "--pop", 12, "--gens", 6, "--seed", 3, "--profile", "paper_faithful", "--resume", ck,
+             "--out", tmp / "typed")
+    assert r.exit_code == 0, r.output
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--seed", 4], "--seed 4 here, 3 in the checkpoint"),
+    (["--pop", 16], "--pop 16 here, 12 in the checkpoint"),
+    (["--gens", 8], "--gens 8 here, 6 in the checkpoint"),
+    (["--profile", "physical"], "--profile 'physical' here, 'paper_faithful' in the checkpoint"),
+    (["--algorithm", "sbx_only"], "--algorithm 'sbx_only' here, 'arsbx' in the checkpoint"),
+])
+def test_a_typed_setting_that_differs_is_named_with_both_values(saved, args, needle):
+    tmp, sc, ck = saved
+    r = _cli("--resume", ck, *args, "--out", tmp / "x")
+    assert r.exit_code == 2 and needle in r.output, r.output
+    assert len(r.output.strip().splitlines()) == 1
+
+
+def test_a_scenario_file_that_differs_is_named_by_key(saved):
+    tmp, sc, ck = saved
+    other = tmp / "other.toml"
+    other.write_text('schema_version = 2\n[face]\nlength_m = 320.0\n')
+    r = _cli(other, "--resume", ck, "--out", tmp / "y")
+    assert r.exit_code == 2 and "face.length_m 320.0 here, 300.0 in the checkpoint" in r.output, r.output
+
+
+def test_library_refusal_names_the_setting_that_differs(tmp_path):
+    plan = CheckpointPlan(tmp_path / "a.npz", every=2)
+    _run(checkpoint=plan)
+    with pytest.raises(CheckpointError, match=r"optimization.seed 5 here, 4 in the checkpoint"):
+        optimize_speeds(case_study(), population_size=N, generations=G, seed=SEED + 1, resume=plan.path)
+
+
+def test_a_checkpoint_without_its_settings_says_what_to_type(tmp_path):
+    """Checkpoints of earlier versions did not record the run: resuming them alone is refused by name."""
+    import json
+
+    plan = CheckpointPlan(tmp_path / "a.npz", every=2)
+    _run(checkpoint=plan)
+    with np.load(plan.path) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays.pop("meta")))
+    meta.pop("run"), meta.pop("settings")
+    old = tmp_path / "old.npz"
+    with open(old, "wb") as fh:
+        np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
+    r = _cli("--resume", old, "--out", tmp_path / "o")
+    assert r.exit_code == 2 and "did not record the run's settings" in r.output and "--seed" in r.output
+    again = _run(resume=old)  # typed again, as before, it still resumes
+    assert again.front.x.size

@@ -158,7 +158,9 @@ def _summary(result, profile: str, files, console) -> None:
 @click.option("--checkpoint-every", type=click.IntRange(min=1), default=10, show_default=True,
               help="Generations between checkpoints [-].")
 @click.option("--resume", "resume_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Continue the run saved in this checkpoint file (same scenario, algorithm, --pop, --gens, --seed).")
+              help="Continue the run saved in this checkpoint file, with the settings stored in it (scenario, "
+                   "--profile, --algorithm, --pop, --gens, --seed, --production-min); a setting typed as well must "
+                   "agree with the checkpoint's.")
 @click.option("--production-min", "production_min", type=float, default=None, metavar="T_PER_H",
               help="Production goal [t/h] as a constraint (h5): pass production (coal per pass / pass time) for a "
                    "single pass, cycle production with --cycle; sets limits.production_goal_t_per_h.")
@@ -208,7 +210,12 @@ def optimize(scenario_file, algorithm, population_size, generations, seed, profi
     from scraperflow.optimize.run import optimize_speeds
 
     check_out_dir(out_dir, inputs=[scenario_file])
-    scenario = _prepare(scenario_file, profile, algorithm, population_size, generations, seed, production_min)
+    source = str(scenario_file) if scenario_file else "embedded case study"
+    if resume_file is not None:  # the run's settings come from the checkpoint; a typed one must agree
+        scenario, profile, source = _resumed(resume_file, scenario_file, algorithm, population_size, generations,
+                                             seed, profile, production_min, source)
+    else:
+        scenario = _prepare(scenario_file, profile, algorithm, population_size, generations, seed, production_min)
     # validate the bounds and the energy model (one evaluation of the original point) before any work
     opt = scenario.optimization
     with _named_by_option():
@@ -225,7 +232,8 @@ def optimize(scenario_file, algorithm, population_size, generations, seed, profi
     console = _ui.console(width=None if sys.stdout.isatty() else 150)
     if estimate.seconds > 30:
         _ui.log.info(f"estimate: {estimate.describe()}")
-    plan = None if checkpoint_file is None else CheckpointPlan(checkpoint_file, checkpoint_every)
+    plan = None if checkpoint_file is None else CheckpointPlan(
+        checkpoint_file, checkpoint_every, settings={"profile": profile, "scenario_source": source})
     with _ui.Progress(f"optimize ({profile})", scenario.optimization.generations, "generations") as progress:
         try:
             result = optimize_speeds(scenario, on_generation=lambda gen, total: progress.update(gen),
@@ -233,11 +241,53 @@ def optimize(scenario_file, algorithm, population_size, generations, seed, profi
         except NoFeasibleFrontError as err:
             click.echo(f"error: {err}", err=True)
             sys.exit(1)
-    source = str(scenario_file) if scenario_file else "embedded case study"
     with _ui.Progress("optimize: outputs", len(FIGURES) + 3, "files") as progress:
         files = write_outputs(result, out_dir, profile=profile, scenario_source=source,
                               on_file=lambda name: progress.advance(), inputs=[scenario_file])
     _summary(result, profile, files, console)
+
+
+def _resumed(resume_file, scenario_file, algorithm, population_size, generations, seed, profile, production_min,
+             source):
+    """(scenario, profile, scenario source) of the run saved in a checkpoint, checked against what was typed.
+
+    Every setting typed on the command line must equal the checkpoint's; otherwise the refusal
+    names each setting that differs with both values (options as typed, scenario keys dotted).
+    """
+    from scraperflow.optimize.checkpoint import describe_differences, run_differences, stored_run
+
+    ctx = click.get_current_context()
+
+    def typed(name):
+        return ctx.get_parameter_source(name) not in (None, click.core.ParameterSource.DEFAULT)
+
+    stored, _, settings = stored_run(resume_file)
+    opt = stored.optimization
+    stored_profile = settings.get("profile", "physical")
+    diffs = []
+    for name, option, here, there in (
+            ("profile", "--profile", profile, stored_profile),
+            ("algorithm", "--algorithm", algorithm, opt.algorithm.value if hasattr(opt.algorithm, "value")
+             else str(opt.algorithm)),
+            ("population_size", "--pop", population_size, opt.population_size),
+            ("generations", "--gens", generations, opt.generations),
+            ("seed", "--seed", seed, opt.seed),
+            ("production_min", "--production-min", production_min, stored.limits.production_goal_t_per_h)):
+        if typed(name) and here != there:
+            diffs.append((option, here, there))
+    if scenario_file is not None:
+        with _named_by_option():
+            here = _prepare(scenario_file, profile if typed("profile") else stored_profile,
+                            algorithm or opt.algorithm, population_size or opt.population_size,
+                            generations or opt.generations, opt.seed if seed is None else seed,
+                            production_min if production_min is not None else stored.limits.production_goal_t_per_h)
+        diffs += [(f"{scenario_file}: {k}", a, b) for k, a, b in
+                  run_differences(here.model_dump(mode="json"), stored.model_dump(mode="json"))
+                  if _OPTIONS.get(k) not in {d[0] for d in diffs}]  # a typed option is named once, as typed
+    if diffs:
+        raise InputError(f"--resume {resume_file}: the run saved there has other settings: "
+                         f"{describe_differences(diffs)} (leave a setting out to take the checkpoint's)")
+    return stored, stored_profile, settings.get("scenario_source", source)
 
 
 def _prepare(scenario_file, profile, algorithm, population_size, generations, seed, production_min):

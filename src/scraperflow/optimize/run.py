@@ -238,7 +238,12 @@ def optimize_speeds(
     from scraperflow.optimize import checkpoint as ckpt
 
     fingerprint = ckpt.run_fingerprint(scenario, algorithm)
-    resume_state = ckpt.read_checkpoint(resume, fingerprint) if resume is not None else None
+    run_doc = ckpt.run_document(scenario, algorithm)
+    resume_state = ckpt.read_checkpoint(resume, fingerprint, run_doc) if resume is not None else None
+    if checkpoint is not None:
+        from dataclasses import replace
+
+        checkpoint = replace(checkpoint, run=run_doc)  # the file records the run's settings for --resume
     problem = SpeedProblem(scenario)
     rng = np.random.default_rng(opt.seed)
     if mode is None:

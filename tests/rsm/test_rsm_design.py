@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -241,3 +243,59 @@ def test_factors_from_scenario_in_any_speed_order():
     assert (a.code, a.symbol) == ("B", "v_q")
     with pytest.raises(ValueError, match="ordering"):
         factors_from_scenario(case_study(), ("haulage_speed_m_per_min", "time_min"))
+
+
+# ------------------------------------------------------------------------ central composite designs
+def _ccd(k, alpha, centre=(10.0, 50.0, 3.0), step=(2.0, 5.0, 0.5), n_center=3, fraction=False):
+    import itertools
+
+    pts = [list(p) for p in itertools.product((-1.0, 1.0), repeat=k)]
+    if fraction:  # a half fraction (k = 3: C = AB)
+        pts = [p for p in pts if p[-1] == p[0] * p[1]]
+    for j in range(k):
+        for s in (-alpha, alpha):
+            p = [0.0] * k
+            p[j] = s
+            pts.append(p)
+    pts += [[0.0] * k] * n_center
+    coded = np.array(pts)
+    return coded, np.asarray(centre[:k]) + np.asarray(step[:k]) * coded
+
+
+@pytest.mark.parametrize("k, alpha, fraction", [(2, math.sqrt(2), False), (3, 1.682, False), (3, 1.0, False),
+                                                (3, 1.5, True), (2, 2.0, False)])
+def test_a_central_composite_design_is_coded_factorial_pm1_axial_pm_alpha(k, alpha, fraction):
+    from scraperflow.rsm.design import central_composite, factors_from_runs, to_coded
+
+    coded, natural = _ccd(k, alpha, fraction=fraction)
+    ccd = central_composite(natural)
+    assert ccd is not None and ccd.alpha == pytest.approx(alpha, rel=1e-9)
+    assert (ccd.n_axial, ccd.n_center) == (2 * k, 3)
+    fac = factors_from_runs([f"x{j}" for j in range(k)], natural)
+    np.testing.assert_allclose(to_coded(fac, natural), coded, atol=1e-12)  # the design's own coding
+    ext = factors_from_runs([f"x{j}" for j in range(k)], natural, coding="extremes")
+    np.testing.assert_allclose(to_coded(ext, natural), coded / alpha, atol=1e-12)  # axial points at ±1
+
+
+@pytest.mark.parametrize("case", ["bbd", "factorial_only", "unequal_alpha", "one_sided_axial", "off_grid"])
+def test_runs_that_are_not_a_ccd_keep_the_min_max_coding(case):
+    from scraperflow.rsm.design import box_behnken, central_composite, factors_from_runs, to_coded
+
+    if case == "bbd":
+        natural = 10.0 + 2.0 * box_behnken(3, 3)
+    else:
+        coded, natural = _ccd(2, 1.5)
+        if case == "factorial_only":
+            natural = natural[(np.abs(coded) > 0).sum(axis=1) != 1]
+        elif case == "unequal_alpha":
+            natural = natural.copy()
+            natural[(coded[:, 1] != 0) & (coded[:, 0] == 0), 1] = 50.0 + 5.0 * 1.2 * np.sign(
+                coded[(coded[:, 1] != 0) & (coded[:, 0] == 0), 1])
+        elif case == "one_sided_axial":
+            natural = natural[~((coded[:, 0] == -1.5) & (coded[:, 1] == 0))]
+        else:
+            natural = np.vstack([natural, [10.5, 51.0]])
+    assert central_composite(natural) is None
+    fac = factors_from_runs(["a", "b", "c"][:natural.shape[1]], natural)
+    x = to_coded(fac, natural)
+    assert x.min() == pytest.approx(-1.0) and x.max() == pytest.approx(1.0)

@@ -192,8 +192,10 @@ def ccd():
 
 def test_montgomery_ccd_anova(ccd):
     fit, table = ccd
-    # the runs' own levels put the axial points at ±1 (factorial points at ±1/√2)
-    assert [f.half_range for f in fit.design.factors] == pytest.approx([5 * math.sqrt(2)] * 2, rel=1e-9)
+    # the runs form a CCD: coded as the book, factorial points ±1 (5 min, 5 °F per unit), axial points ±√2
+    assert [f.coding_text for f in fit.design.factors] == ["A = (time_min − 85)/5", "B = (temperature − 175)/5"]
+    assert [f.half_range for f in fit.design.factors] == pytest.approx([5.0, 5.0], rel=1e-9)
+    assert np.abs(fit.design.coded).max() == pytest.approx(math.sqrt(2), rel=1e-9)
     _check_table(table, MONTGOMERY_CCD)
 
 
@@ -211,12 +213,17 @@ def test_montgomery_ccd_actual_equation_and_maximum(ccd):
 
 
 def test_montgomery_ccd_anova_does_not_depend_on_the_coding_scale(ccd):
-    """The book codes the factorial points ±1 (5 min, 5 °F per unit); the runs' coding puts the
-    axial points at ±1. Same centre, so same ANOVA and actual equation; coded coefficients scale."""
-    fit, table = ccd
+    """The book codes the factorial points ±1 (5 min, 5 °F per unit), as the runs' coding of a CCD
+    does; the extremes coding puts the axial points at ±1. Same centre, so same ANOVA and actual
+    equation; coded coefficients scale by √2 per degree."""
+    fit_book, _ = ccd
     runs = read_experiment(CCD, "yield")
     book = (Factor("time_min", "A", "time", "time", "min", 80.0, 90.0),
             Factor("temperature", "B", "temperature", "temperature", "-", 170.0, 180.0))
+    assert [v for f in fit_book.design.factors for v in (f.low, f.high)] == pytest.approx([80.0, 90.0, 170.0, 180.0])
+    fit = _fit(CCD, "yield", factors_from_runs(runs.factor_columns, runs.natural, coding="extremes"))
+    assert [f.half_range for f in fit.design.factors] == pytest.approx([5 * math.sqrt(2)] * 2, rel=1e-9)
+    table = anova(fit)
     fit_b = _fit(CCD, "yield", book)
     table_b = anova(fit_b)
     for r, rb in zip(table.rows, table_b.rows):
@@ -230,6 +237,10 @@ def test_montgomery_ccd_anova_does_not_depend_on_the_coding_scale(ccd):
     # the book's coding rounds to 79.94, 0.99, 0.52, 0.25, −1.38, −1.00
     np.testing.assert_allclose([coded_b[t] for t in ("Intercept", "A", "B", "AB", "A^2", "B^2")],
                                [79.94, 0.99497, 0.51517, 0.25, -1.37625, -1.00125], atol=5e-6)
+    # the default coding of these runs gives the book's coded coefficients, the ones users compare with
+    coded_d = dict(zip(coded_coefficients(fit_book).term, coded_coefficients(fit_book).coefficient))
+    for term in coded_b:
+        assert coded_d[term] == pytest.approx(coded_b[term], rel=1e-9, abs=1e-12), term
     assert runs.natural.shape == (13, 2)
 
 
@@ -265,3 +276,9 @@ def test_cli_reproduces_the_printed_tables(tmp_path, path, response, printed):
         assert int(rows[source]["df"]) == df and _agrees(float(rows[source]["sum_of_squares"]), ss), source
     doc = json.loads((out / "anova.json").read_text())
     assert doc["coding"] == "runs" and doc["response"] == response
+    if path == CCD:
+        assert doc["central_composite"]["alpha"] == pytest.approx(math.sqrt(2), rel=1e-9)
+        assert [f["half_range"] for f in doc["factors"]] == pytest.approx([5.0, 5.0])
+        assert "axial points at ±α" in res.output and "A = (time_min − 85)/5" in res.output
+    else:
+        assert doc["central_composite"] is None

@@ -37,6 +37,7 @@ from scraperflow.rsm.design import (
     SPEED_FACTOR_NAMES,
     Design,
     box_behnken_design,
+    central_composite,
     evaluate_design,
     factors_from_runs,
     factors_from_scenario,
@@ -56,9 +57,10 @@ from scraperflow.scenario import load_scenario
 DEFAULT_OUT = Path("scraperflow-out") / "rsm"
 _MODEL_TEXT = {"linear": "linear", "2fi": "2FI", "quadratic": "full quadratic"}
 #: Factor codings (``--coding``).
-CODINGS = ("runs", "bounds")
+CODINGS = ("runs", "extremes", "bounds")
 _CODING_TEXT = {
     "runs": "the runs' own levels (centre = (max + min)/2, half-range = (max − min)/2)",
+    "extremes": "the runs' extreme levels at ±1 (centre = (max + min)/2, half-range = (max − min)/2)",
     "bounds": "the scenario's optimisation bounds",
 }
 
@@ -155,8 +157,20 @@ def _split(option: str, text: str | None) -> list[str] | None:
     return items
 
 
-def _coding_line(coding: str, factors) -> str:
-    return f"Coding ({coding}): factors coded from {_CODING_TEXT[coding]}: " + "; ".join(f.coding_text for f in factors)
+def _coding_text(coding: str, ccd) -> str:
+    if ccd is None:
+        return _CODING_TEXT[coding]
+    runs = f"{ccd.n_factorial} factorial, {ccd.n_axial} axial, {ccd.n_center} centre runs, α = {ccd.alpha:.6g}"
+    if coding == "runs":
+        return (f"the runs' own levels, a central composite design ({runs}): factorial points at ±1, axial points "
+                "at ±α (Montgomery, Design-Expert)")
+    return (f"{_CODING_TEXT[coding]}; the runs form a central composite design ({runs}), so its axial points are at "
+            f"±1 and its factorial points at ±{1 / ccd.alpha:.6g}")
+
+
+def _coding_line(coding: str, factors, ccd=None) -> str:
+    return (f"Coding ({coding}): factors coded from {_coding_text(coding, ccd)}: "
+            + "; ".join(f.coding_text for f in factors))
 
 
 def run_rsm(scenario_file, runs_file, response, model, transform, center_points, out_dir, *,
@@ -192,7 +206,8 @@ def run_rsm(scenario_file, runs_file, response, model, transform, center_points,
                         f"note: runs span {f.name} = {lo:g}…{hi:g} {f.unit}; --coding bounds codes it with "
                         f"the scenario range {f.low:g}…{f.high:g} {f.unit}")
         else:
-            fac = factors_from_runs(names, table.natural)
+            fac = factors_from_runs(names, table.natural, coding=coding)
+        ccd = central_composite(table.natural) if coding in ("runs", "extremes") else None
         design = Design.from_natural(fac, table.natural)
         y = table.response(response)
         runs = table.frame["run"].to_numpy()
@@ -201,8 +216,12 @@ def run_rsm(scenario_file, runs_file, response, model, transform, center_points,
         for option, given in (("--factors", factor_names), ("--ignore", ignore_names)):
             if given is not None:
                 raise ScenarioError(option, "only with --runs FILE (the generated design's factors are the three speeds)")
-        # the generated design spans the bounds, so both codings are the same
+        # the generated design spans the bounds, so the codings are the same
+        if coding == "extremes":
+            raise ScenarioError("--coding", "extremes: only with --runs FILE (the generated Box–Behnken design "
+                                            "spans the bounds; use runs or bounds)")
         coding = coding or "bounds"
+        ccd = None
         fac = factors_from_scenario(scenario)
         n0 = center_points if center_points is not None else scenario.rsm.center_points
         design = box_behnken_design(fac, n0)
@@ -222,8 +241,8 @@ def run_rsm(scenario_file, runs_file, response, model, transform, center_points,
     console = _ui.console()
     if not console.is_terminal:
         console = _ui.console(width=120)
-    coding_line = _coding_line(coding, fac)
-    console.print(escape(f"Coding ({coding}): factors coded from {_CODING_TEXT[coding]}:"))
+    coding_line = _coding_line(coding, fac, ccd)
+    console.print(escape(f"Coding ({coding}): factors coded from {_coding_text(coding, ccd)}:"))
     for f in fac:
         console.print(escape(f"  {f.coding_text} [{f.unit}]"))
     if ignored:
@@ -247,6 +266,8 @@ def run_rsm(scenario_file, runs_file, response, model, transform, center_points,
         "scenario": scenario.name,
         "coding": coding,
         "coding_description": coding_line,
+        "central_composite": None if ccd is None else {"alpha": ccd.alpha, "n_factorial": ccd.n_factorial,
+                                                       "n_axial": ccd.n_axial, "n_center": ccd.n_center},
         "factors": [
             {"code": f.code, "name": f.name, "symbol": f.symbol, "unit": f.unit, "low": f.low, "center": f.center,
              "high": f.high, "half_range": f.half_range}

@@ -17,7 +17,7 @@ DEFAULT_OUT = Path("scraperflow-out") / "rsm"
 MODELS = ("linear", "2fi", "quadratic")
 TRANSFORMS = ("none", "sqrt", "log", "boxcox")
 #: Factor codings of ``--coding`` (:data:`scraperflow.cli._rsm_run.CODINGS`).
-CODINGS = ("runs", "bounds")
+CODINGS = ("runs", "extremes", "bounds")
 
 
 @main.command("rsm")
@@ -33,8 +33,10 @@ CODINGS = ("runs", "bounds")
 @click.option("--ignore", "ignore", default=None, metavar="COL,...",
               help="With --runs: columns to leave out. Any other column that is not a factor is an error.")
 @click.option("--coding", type=click.Choice(CODINGS), default=None,
-              help="Coded ±1 levels: 'runs' = the runs' own min/max (default with --runs); "
-                   "'bounds' = the scenario's optimisation bounds (the three speed factors only).")
+              help="Coded ±1 levels: 'runs' = the runs' own levels (default with --runs): for a central "
+                   "composite design the factorial points at ±1 and the axial points at ±α (Montgomery, "
+                   "Design-Expert), otherwise the runs' min/max; 'extremes' = the runs' min/max always (a CCD's "
+                   "axial points at ±1); 'bounds' = the scenario's optimisation bounds (the three speed factors only).")
 @click.option("--model", "model", type=click.Choice(MODELS), default="quadratic", show_default=True,
               help="Polynomial model in the coded factors.")
 @click.option("--transform", type=click.Choice(TRANSFORMS), default="none", show_default=True,

@@ -387,7 +387,8 @@ def _rsm(folder: Path, doc: dict, key: str) -> LoadedRun:
                 for r in cdoc.get("coded") or []]
         sec.tables.append(Table(f"{key}-coefficients", f"Coefficients in coded factors ({doc.get('scale', '')})",
                                 ["term", f"coefficient [{zu}]", f"std. error [{zu}]", f"95 % CI [{zu}]", "p [-]"],
-                                rows, note="Coded factors: A, B, C in −1 … +1 over the factor ranges."))
+                                rows, note="Coded factors: " + str(doc.get("coding_description")
+                                                                    or "A, B, C in −1 … +1 over the factor ranges.")))
     sec.figures = _figures(folder, sorted(p.name for p in folder.glob("surface_*.png"))
                            + ["predicted_vs_actual.png", "pareto.png"])
     sec.versions = _versions(doc)

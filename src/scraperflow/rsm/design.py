@@ -214,8 +214,84 @@ def factors_from_scenario(scenario, names: Sequence[str] = SPEED_FACTOR_NAMES) -
     return tuple(out)
 
 
-def factors_from_runs(names: Sequence[str], natural) -> tuple[Factor, ...]:
-    """Factors coded from the runs' own levels: centre = (max + min)/2, half-range = (max − min)/2.
+@dataclass(frozen=True)
+class CentralComposite:
+    """The runs of a central composite design: 2^k (or fractional) factorial points, 2k axial points, centres.
+
+    Attributes
+    ----------
+    alpha : float
+        Axial distance in factorial units, the same for every factor (√2 for a rotatable
+        two-factor design, 1 for a face-centred one) [-].
+    half_ranges : tuple of float
+        Distance of the factorial points from the centre, per factor [factor units].
+    n_factorial, n_axial, n_center : int
+        Runs of each kind [-].
+    """
+
+    alpha: float
+    half_ranges: tuple[float, ...]
+    n_factorial: int
+    n_axial: int
+    n_center: int
+
+
+def central_composite(natural, *, rel_tol: float = 1e-6) -> CentralComposite | None:
+    """The central composite design the runs form, or None.
+
+    The runs form a CCD when, about the centre (max + min)/2 of each factor, every run is a
+    centre point (all factors at the centre), an axial point (one factor off the centre) or a
+    factorial point (every factor off the centre); every factor's factorial points lie at the
+    same distance h_j on both sides, its axial points at a_j on both sides, and α = a_j/h_j is
+    the same for every factor. Designs of other kinds (Box–Behnken, factorials without axial
+    points, irregular runs) give None.
+
+    Parameters
+    ----------
+    natural : array_like, shape (n, k), k ≥ 2
+        The runs' factor values [factor units].
+    rel_tol : float
+        Tolerance relative to each factor's half-range [-] (levels typed to 9 decimals pass).
+    """
+    u = np.atleast_2d(np.asarray(natural, dtype=float))
+    if u.ndim != 2 or u.shape[1] < 2 or not np.all(np.isfinite(u)):
+        return None
+    lo, hi = u.min(axis=0), u.max(axis=0)
+    if not np.all(hi > lo):
+        return None
+    centre, span = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    d = (u - centre) / span  # axial points at ±1 here, if any
+    off = np.abs(d) > rel_tol
+    n_off = off.sum(axis=1)
+    k = u.shape[1]
+    fact, axial, cent = n_off == k, n_off == 1, n_off == 0
+    if not np.all(fact | axial | cent) or not fact.any() or not axial.any():
+        return None
+    h = np.abs(d[fact])  # factorial distance of each factor, in units of the span
+    if not np.allclose(h, h[0], rtol=0, atol=rel_tol) or not (np.any(d[fact] > 0, axis=0).all()
+                                                               and np.any(d[fact] < 0, axis=0).all()):
+        return None
+    h0 = h[0]
+    alpha = []
+    for j in range(k):
+        a = d[axial & off[:, j], j]
+        if a.size == 0 or not (np.any(a > 0) and np.any(a < 0)) or not np.allclose(np.abs(a), 1.0, atol=rel_tol):
+            return None
+        alpha.append(1.0 / h0[j])
+    if not np.allclose(alpha, alpha[0], rtol=rel_tol * 10):
+        return None
+    return CentralComposite(float(np.mean(alpha)), tuple(float(x) for x in h0 * span), int(fact.sum()),
+                            int(axial.sum()), int(cent.sum()))
+
+
+def factors_from_runs(names: Sequence[str], natural, *, coding: str = "runs") -> tuple[Factor, ...]:
+    """Factors coded from the runs' own levels.
+
+    ``coding = "runs"``: when the runs form a central composite design
+    (:func:`central_composite`), the factorial points at ±1 and the axial points at ±α (the
+    convention of Montgomery and Design-Expert); otherwise centre = (max + min)/2 and
+    half-range = (max − min)/2. ``coding = "extremes"``: always the latter, so a CCD's axial
+    points are at ±1 and its factorial points at ±1/α.
 
     Parameters
     ----------
@@ -226,16 +302,21 @@ def factors_from_runs(names: Sequence[str], natural) -> tuple[Factor, ...]:
     natural : array_like, shape (n, k)
         The runs' factor values [factor units].
 
+    coding : {"runs", "extremes"}
+
     Returns
     -------
     tuple of Factor
-        Factor j has low = min and high = max of column j, so the runs span coded −1 … +1.
+        Factor j has low and high at coded −1 and +1: the factorial levels of a CCD, else the
+        minimum and maximum of column j.
 
     Raises
     ------
     RunsFileError
         A factor column with a single level (it cannot be coded or estimated).
     """
+    if coding not in ("runs", "extremes"):
+        raise ValueError(f"coding must be 'runs' or 'extremes', got {coding!r}")
     names = tuple(names)
     u = np.atleast_2d(np.asarray(natural, dtype=float))
     if not names or len(set(names)) != len(names):
@@ -246,10 +327,14 @@ def factors_from_runs(names: Sequence[str], natural) -> tuple[Factor, ...]:
         raise ValueError(f"natural must have shape (n >= 1, {len(names)}), got {u.shape}")
     if not np.all(np.isfinite(u)):
         raise ValueError("natural values must be finite")
+    ccd = central_composite(u) if coding == "runs" else None
     out = []
     for j, (code, name) in enumerate(zip(FACTOR_CODES, names)):
         lo, hi = float(u[:, j].min()), float(u[:, j].max())
         unit = factor_unit(name)
+        if ccd is not None:  # factorial points at ±1, axial at ±α
+            c = 0.5 * (lo + hi)
+            lo, hi = c - ccd.half_ranges[j], c + ccd.half_ranges[j]
         if not lo < hi:
             raise RunsFileError(
                 f"factor column '{name}' is constant ({lo:g}{'' if unit == '-' else ' ' + unit} in every run), so it cannot be "

@@ -202,7 +202,9 @@ def test_cycle_section(run_dirs):
     assert totals["cycle production"][2].text == "t/h"
     # the original speeds overfill the trough in the cuts: flagged; the power is within the installed 3000 kW
     assert totals["steady load behind the shearer, max over stages"][1].flag == "over"
-    assert totals["peak power, total"][1].flag == "ok" and "limit 3000" in totals["peak power, total"][1].sub
+    # against the limit of the check g_pow and of the design summary: N_d P_rated / k = 3000 kW / 1.2
+    assert totals["peak power, total"][1].flag == "ok"
+    assert totals["peak power, total"][1].sub == "limit 2500 = 3000 installed ÷ k 1.2"
     stages = tables["run1-stages"].rows
     assert len(stages) == 14 and [r[2].text for r in stages].count("cut") == 2
     cuts = [r for r in stages if r[2].text == "cut"]

@@ -80,9 +80,15 @@ def cycle_section(folder: Path, doc: dict, key: str, figures, versions) -> Secti
                     ("stages / solver pieces", f"{len(stages)} / {cyc.get('pieces', '—')}"),
                     ("runtime", f"{fmt(cyc.get('runtime_s'), fixed=2)} s")]
     rows = []
+    spare = ((doc.get("scenario") or {}).get("drives") or {}).get("spare_power_coefficient")
     for label, k, unit, kw, lim in _TOTALS:
         if k in cyc:
-            rows.append([Cell(label), _limit_cell(cyc.get(k), cyc.get(lim) if lim else None, kw), Cell(unit)])
+            limit = cyc.get(lim) if lim else None
+            cell = _limit_cell(cyc.get(k), limit, kw)
+            if lim == "installed_power_kw" and limit is not None and spare:  # the check g_pow: k P_peak <= N_d P_r
+                cell = _limit_cell(cyc.get(k), float(limit) / float(spare), kw)
+                cell = Cell(cell.text, cell.flag, sub=f"{cell.sub} = {fmt(limit, **kw)} installed ÷ k {fmt(spare)}")
+            rows.append([Cell(label), cell, Cell(unit)])
     sec.tables.append(Table(f"{key}-totals", "Cycle totals (flagged where over the limit)", ["quantity", "value", "unit"],
                             rows))
     srows = []

@@ -33,7 +33,7 @@ def test_report_of_every_kind_is_self_contained(run_dirs, tmp_path):
     # one file: no external resources; every figure is a data URI
     assert not re.search(r'(src|href)="(?!data:|#|https://doi)', html)
     assert "<link" not in html
-    assert html.count('src="data:image/png;base64,') == 3 + 3 + 5 + 4 + 3 + 3
+    assert html.count('src="data:image/png;base64,') == 3 + 3 + 5 + 2 * 4 + 3 + 3  # validate: 4 per transport model
     for key in ("summary-equipment", "summary-points", "summary-checks", "run1-results", "run2-table8", "run2-front",
                 "run3-anova", "run3-coefficients", "run4-table4", "run5-parameters", "run5-derived", "run5-fit",
                 "run5-passes", "run6-totals", "run6-stages", "run6-constraints"):
@@ -60,8 +60,10 @@ def test_summary_flags_only_values_over_their_limit():
     assert trough[0].flag == "over" and trough[0].text == "563.9"  # 563.9 kg/m > 394.1 kg/m (flight spill)
     assert trough[1].flag == "ok"
     assert all(c.flag == "ok" for c in checks["power at the worst moment (peak) [kW]"])
-    assert all(c.flag == "ok" for c in checks["chain safety factor SF [-]"])
-    assert len(sec.warnings) == 1 and "original" in sec.warnings[0] and "394.1" in sec.warnings[0]
+    assert all(c.flag == "ok" for c in checks["max chain tension S_max [kN]"])
+    # the original speeds: the trough (563.9 > 394.1 kg/m) and the lump window (Sa 15456 > 10000 mm²)
+    assert len(sec.warnings) == 2 and all(w.startswith("original") for w in sec.warnings)
+    assert "394.1" in sec.warnings[0] and "15456" in sec.warnings[1]
 
 
 def test_summary_from_optimize_alone_and_unknown_alone(run_dirs, tmp_path):
@@ -135,8 +137,13 @@ def test_unreadable_folder_exits_2(run_dirs, tmp_path, monkeypatch):
 def test_validate_section_lists_the_three_table4_quantities(run_dirs):
     rep = build_report([run_dirs["validate"]], timestamp=False)
     t4 = rep.sections[0].tables[0]
+    # both transport models, the scenario's own (flight spill) first, each with the three quantities
     assert t4.key == "run1-table4" and [r[1].text for r in t4.rows] == ["total coal [kg]", "spatial [kg/m]",
-                                                                        "sensors [kg]"]
+                                                                        "sensors [kg]"] * 2
+    assert "flight_spill" in t4.rows[0][0].text and "xi=" in t4.rows[3][0].text
+    settings = dict(rep.sections[0].settings)
+    assert settings["scenario's transport model"].startswith("flight_spill")
+    assert "surcharge_speed_ratio 0.749" in settings["flight_spill parameters"]
 
 
 def test_calibrate_section(run_dirs):
@@ -195,7 +202,9 @@ def test_cycle_section(run_dirs):
     assert totals["cycle production"][2].text == "t/h"
     # the original speeds overfill the trough in the cuts: flagged; the power is within the installed 3000 kW
     assert totals["steady load behind the shearer, max over stages"][1].flag == "over"
-    assert totals["peak power, total"][1].flag == "ok" and "limit 3000" in totals["peak power, total"][1].sub
+    # against the limit of the check g_pow and of the design summary: N_d P_rated / k = 3000 kW / 1.2
+    assert totals["peak power, total"][1].flag == "ok"
+    assert totals["peak power, total"][1].sub == "limit 2500 = 3000 installed ÷ k 1.2"
     stages = tables["run1-stages"].rows
     assert len(stages) == 14 and [r[2].text for r in stages].count("cut") == 2
     cuts = [r for r in stages if r[2].text == "cut"]

@@ -111,7 +111,7 @@ def test_each_kind_of_limit_of_a_cycle_run_is_in_the_summary(cycle_doc, kind):
 def test_the_cycle_trough_overload_of_the_default_face_is_on_the_first_page(run_dirs):
     """`scraperflow cycle` on the default face overfills the trough 2.15 times: the summary says so."""
     rep = build_report([run_dirs["cycle"]], timestamp=False)
-    lines = [w for w in rep.summary.warnings if "steady load behind the shearer" in w]
+    lines = [w for w in rep.summary.warnings if "peak load, max over stages" in w]
     assert len(lines) == 1 and "2.15× q_max" in lines[0] and "cut to" in lines[0]
     _count_agrees(rep.summary)
     html = render_html(rep)

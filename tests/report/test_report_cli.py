@@ -201,7 +201,8 @@ def test_cycle_section(run_dirs):
     assert totals["specific energy"][2].text == "kWh/t" and 0.5 < float(totals["specific energy"][1].text) < 1.5
     assert totals["cycle production"][2].text == "t/h"
     # the original speeds overfill the trough in the cuts: flagged; the power is within the installed 3000 kW
-    assert totals["steady load behind the shearer, max over stages"][1].flag == "over"
+    assert totals["peak load (dynamic; the trough check g_cap)"][1].flag == "over"
+    assert totals["steady load behind the shearer, max over stages"][1].flag == ""  # reported, not the check
     # against the limit of the check g_pow and of the design summary: N_d P_rated / k = 3000 kW / 1.2
     assert totals["peak power, total"][1].flag == "ok"
     assert totals["peak power, total"][1].sub == "limit 2500 = 3000 installed ÷ k 1.2"

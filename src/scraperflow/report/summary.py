@@ -372,8 +372,8 @@ def _off(lim: DesignLimits, name: str) -> str:
 def cycle_checks(label: str, doc: dict, scenario) -> list[RunCheck]:
     """The checks of a ``scraperflow cycle`` run (``summary.json``) against the scenario's limits.
 
-    Trough: the largest steady load behind the shearer over the stages against q_max (the
-    cycle's own check); power: the cycle's peak against N_d P_rated / k; chain: the largest
+    Trough: the peak load over the stages (max over x and t of M, carried coal included) against
+    q_max, the cycle's own check g_cap; power: the cycle's peak against N_d P_rated / k; chain: the largest
     tension against n_c λ_u F_b / SF_min; drum loading: the stage with the largest Q_d / ρ_b V_i(n);
     production: cycle production against ``limits.production_goal_t_per_h`` when set.
     """
@@ -386,13 +386,13 @@ def cycle_checks(label: str, doc: dict, scenario) -> list[RunCheck]:
         vals = [(s.get(key), s.get("name", "")) for s in stages if s.get(key) is not None]
         return max(vals)[1] if vals else ""
 
-    q = _f(cyc.get("steady_load_max_kg_per_m"))
+    q = _f(cyc.get("peak_load_kg_per_m"))
     cap = _f(cyc.get("trough_capacity_kg_per_m"))
     if q is not None and cap:
-        out.append(RunCheck(label, LimitKind.TROUGH, "steady load behind the shearer, max over stages [kg/m]",
+        out.append(RunCheck(label, LimitKind.TROUGH, "peak load, max over stages [kg/m]",
                             f"{fmt(q, fixed=1)} ({fmt(q / cap, fixed=2)}× q_max)",
                             f"≤ q_max {fmt(cap, fixed=1)} kg/m{_off(lim, 'capacity')}", _over(q, cap),
-                            f"stage '{stage_of('steady_load_kg_per_m')}'"))
+                            f"stage '{stage_of('peak_load_kg_per_m')}'"))
     pk = _f(cyc.get("peak_power_kw"))
     if pk is not None:
         out.append(RunCheck(label, LimitKind.POWER, "peak power, total [kW]", fmt(pk, fixed=0),

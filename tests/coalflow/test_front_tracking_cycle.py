@@ -6,8 +6,8 @@ evaluator's periodic start. Closures: the DEM-calibrated values (β 0.75, M* 0, 
 closure with flights that carry coal unspilled (β 0.80, M* 46.6, δ 172.9 kg/m), and the constant ratio
 (ξ = 1, one segment: exact); the scenario's own default (β 0.749, M* 0, δ 382.8 kg/m) in the single-pass test.
 
-Measured (front tracking with its defaults: K = 16 onset segments, one point source per drum, Δω 0.1; against
-the dynamic cycle; 3 closures × 2 cycles × 3 schedules): energy and kWh/t ≤ 1.2e-4, production ≤ 3e-13, maximum
+Measured (front tracking with its defaults: K = 16 onset segments, one point source per drum, Δω 0.05; against
+the dynamic cycle; 3 closures × 2 cycles × 3 schedules): energy and kWh/t ≤ 1.3e-4, production ≤ 3e-13, maximum
 tension ≤ 1.3e-4, peak power ≤ 1.1e-4 except the bidirectional load-following cycles (1.0e-3 calibrated,
 1.4e-3 geometric: the fast and the dynamic cycle discretise the load-following ramps differently, the same with
 the former coarse grid), peak load ≤ 1.5e-4 for flight spill and ≤ 5.0e-3 for the constant ratio, where the

@@ -51,7 +51,7 @@ from scraperflow.params import CutParams, LateralHeightMode, MechParams, Scheme,
 #: Point sub-sources per drum over its loading zone (1: the zone's centroid).
 DEFAULT_SUB_SOURCES = 1
 #: Largest change of the web fraction ω within one constant-rate step of a snake [-].
-DEFAULT_D_OMEGA = 0.1
+DEFAULT_D_OMEGA = 0.05
 #: Largest shearer travel between two history nodes [m]: the load integrals are linear between
 #: events, the resistance also depends on the shearer and bend positions (the snake-bend tension).
 DEFAULT_NODE_DX_M = 5.0

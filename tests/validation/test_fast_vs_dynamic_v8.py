@@ -34,8 +34,24 @@ def test_reference_is_converged_in_dx():
 CELLS = matrix_cells()
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("cell", CELLS, ids=["-".join(str(v) for v in c.values()) for c in CELLS])
+def _in_half_fraction(cell) -> bool:
+    """The 8 cells of a 2^(5−2) fraction (generators D = AB, E = AC, resolution III): every level of every
+    setting appears 4 times. These run in the suite; the other 24 carry the ``matrix`` mark, which
+    the default run deselects and CI runs after it (``pytest -m matrix``, .ci/run)."""
+    a = 1 if cell["profile"] == "physical" else -1
+    b = 1 if cell["loss_coefficient_per_m"] > 0 else -1
+    c = 1 if cell["clearance"] else -1
+    d = 1 if cell["direction"] == "with" else -1
+    e = 1 if cell["drum_spacing_m"] > 0 else -1
+    return d == a * b and e == a * c
+
+
+def _param(cell):
+    marks = [pytest.mark.slow] + ([] if _in_half_fraction(cell) else [pytest.mark.matrix])
+    return pytest.param(cell, marks=marks, id="-".join(str(v) for v in cell.values()))
+
+
+@pytest.mark.parametrize("cell", [_param(c) for c in CELLS])
 def test_v8_matrix_cell(cell):
     rng = np.random.default_rng(8 + CELLS.index(cell))
     res = compare_cell(cell_scenario(**cell), box_points(rng, 20), cell)
@@ -49,6 +65,12 @@ def test_matrix_covers_every_setting_that_changes_the_flow():
     assert len(CELLS) == 32
     for key in ("profile", "loss_coefficient_per_m", "clearance", "direction", "drum_spacing_m"):
         assert len({c[key] for c in CELLS}) == 2
+    # the suite's sample: 8 cells, each level of each setting 4 times, and every pair of levels of the
+    # flow settings (loss × clearance, loss × direction, …) at least once
+    half = [c for c in CELLS if _in_half_fraction(c)]
+    assert len(half) == 8
+    for key in ("profile", "loss_coefficient_per_m", "clearance", "direction", "drum_spacing_m"):
+        assert sorted(sum(1 for c in half if c[key] == v) for v in {c[key] for c in CELLS}) == [4, 4]
 
 
 def test_loss_and_clearance_change_the_energy_so_the_matrix_can_fail():

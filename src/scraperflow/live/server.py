@@ -28,6 +28,7 @@ from pathlib import Path
 
 from asyncua import Server, ua
 from asyncua.crypto.permission_rules import USER_TYPES, PermissionRuleset, User, UserRole
+from asyncua.common.utils import ServiceError
 from asyncua.server.user_managers import UserManager
 
 from scraperflow.live.advisor import Advice, Advisor, InputStatus, Sample
@@ -116,10 +117,17 @@ WRITERS = {"input": Role.TELEMETRY, "setting": Role.ENGINEER}
 
 
 class _Users(UserManager):
-    def __init__(self, users: dict[str, UserRecord]):
-        self.users = users
+    """Logins against the users file. Without ``insecure``, a session on a channel without a client
+    certificate (security policy None, which no endpoint offers but a client may still open for
+    discovery) is refused with BadSecurityPolicyRejected."""
+
+    def __init__(self, users: dict[str, UserRecord], insecure: bool):
+        self.users, self.insecure = users, insecure
 
     def get_user(self, iserver, username=None, password=None, certificate=None):
+        if not certificate and not self.insecure:  # None: no client certificate on the channel
+            log.warning("refused a session on security policy None (serve --insecure allows it)")
+            raise ServiceError(ua.StatusCodes.BadSecurityPolicyRejected)
         if username is None:  # anonymous (only offered when enabled)
             return User(role=UserRole.Anonymous)
         rec = self.users.get(username)
@@ -164,7 +172,7 @@ class LiveServer:
             raise SecurityConfigError("Basic256Sha256 needs --cert and --key (make them with --make-cert DIR); "
                                       "policy None only with --insecure")
         self.advisor, self.config = advisor, config
-        self.server = Server(user_manager=_Users(config.users))
+        self.server = Server(user_manager=_Users(config.users, config.insecure))
         self.nodes: dict[str, object] = {}
         self._kind: dict[ua.NodeId, Var] = {}
         self._last_good: dict[str, float] = {}

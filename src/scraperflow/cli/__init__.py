@@ -203,7 +203,7 @@ def _register() -> None:
     # Each module defines its commands and adds them to ``main``; import order = help order.
     from scraperflow.cli import scenario_cmd  # noqa: F401
 
-    for mod in ("simulate", "cycle", "optimize", "rsm", "dem", "report", "calibrate", "sweep"):
+    for mod in ("simulate", "cycle", "optimize", "rsm", "dem", "report", "calibrate", "sweep", "live"):
         try:
             __import__(f"scraperflow.cli.{mod}")
         except ModuleNotFoundError as err:  # command module not written yet

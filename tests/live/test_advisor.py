@@ -166,6 +166,23 @@ def test_bad_sample_holds_the_state(scenario, bad, status):
     assert nxt.status is InputStatus.GOOD and nxt.pass_energy_kwh > good.pass_energy_kwh
 
 
+def test_position_jump_and_infeasible_piece(scenario):
+    """A jump faster than the machine hauls is refused (state held) and re-anchors; so is cutting with a chain too
+    slow to carry the coal (the model's InfeasibleSpeedError never escapes)."""
+    adv = advisor_for(scenario)
+    for k in range(5):
+        good = adv.step(Sample(float(k), 340.0 - 0.1 * k, 0.6))
+    r = adv.step(Sample(5.0, 300.0, 0.6))  # 39.6 m in 1 s
+    assert r.status is InputStatus.IMPLAUSIBLE and r.pass_energy_kwh == good.pass_energy_kwh
+    assert np.array_equal(r.load_kg_per_m, good.load_kg_per_m)
+    nxt = adv.step(Sample(6.0, 299.9, 0.6))
+    assert nxt.status is InputStatus.GOOD and nxt.pass_energy_kwh > good.pass_energy_kwh
+    slow = advisor_for(scenario)
+    slow.step(Sample(0.0, 0.0, 0.05))
+    r = slow.step(Sample(1.0, 0.45, 0.05))  # towards the head at 27 m/min, chain 3 m/min
+    assert r.status is InputStatus.IMPLAUSIBLE and r.pass_energy_kwh == 0.0 and r.pass_direction == 0
+
+
 def test_stale_sample(scenario):
     adv = advisor_for(scenario, stale_limit_s=30.0)
     assert adv.step(Sample(0.0, 340.0, 0.6), now_s=10.0).status is InputStatus.GOOD

@@ -141,16 +141,17 @@ def test_bad_telemetry_sets_bad_status_and_keeps_serving(servers):
                 await c.send(Sample(float(k), 340.0 - 0.1 * k, 0.6, 300e3), epoch)
             good = await c.advice()
             for label, s in (("nan", Sample(5.0, math.nan, 0.6, 300e3)), ("backwards", Sample(2.0, 339.0, 0.6, 300e3)),
-                             ("off_face", Sample(6.0, 400.0, 0.6, 300e3))):
+                             ("off_face", Sample(6.0, 400.0, 0.6, 300e3)),
+                             ("jump", Sample(6.0, 300.0, 0.6, 300e3))):
                 await c.send(s, epoch)
                 out[label] = (await c.input_status("Position"), await c.advice())
-            await c.send(Sample(7.0, 339.3, 0.6, 300e3), epoch)
+            await c.send(Sample(7.0, 299.9, 0.6, 300e3), epoch)  # continues from the jump
             out["after"] = (await c.input_status("Position"), await c.advice())
         return good, out
 
     good, out = run(go())
     expect = {"nan": ("BadOutOfRange", "non_finite"), "backwards": ("BadInvalidTimestamp", "out_of_order"),
-              "off_face": ("BadOutOfRange", "off_face")}
+              "off_face": ("BadOutOfRange", "off_face"), "jump": ("BadOutOfRange", "implausible")}
     for label, (code, text) in expect.items():
         status, adv = out[label]
         assert status.is_bad() and status.name == code, label

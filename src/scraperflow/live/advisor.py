@@ -12,6 +12,10 @@ the same numbers as real time.
 
 A sample that is out of order, stale, non-finite or off the face is refused with a Bad
 :class:`InputStatus` and the state is held: the next good sample continues from the last good one.
+A position jump (faster than the machine can haul) is refused too, with the state held, but the
+next piece starts from the jumped-to sample (the path in between is unknown; re-anchoring keeps one
+glitch from refusing every later sample). A piece the model cannot solve (cutting with a chain too
+slow to carry the coal off) is refused likewise.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import numpy as np
 from scraperflow import checks
 from scraperflow.coalflow.front_tracking import FrontLoad, check_supported, front_piece
 from scraperflow.cycle.schedule import LoadFollowing, required_chain_speed_m_per_s
+from scraperflow.errors import InfeasibleSpeedError
 from scraperflow.params import CutParams, MechParams
 from scraperflow.passmodel import assemble_direction, drum_capacity_kg_per_s
 from scraperflow.units import J_PER_KWH, KG_PER_T
@@ -41,6 +46,11 @@ class InputStatus(Enum):
     STALE = "stale"
     NON_FINITE = "non_finite"
     OFF_FACE = "off_face"
+    #: the path between two samples cannot be: a position jump faster than the machine can haul, or
+    #: cutting with a chain too slow to carry the coal away (no steady load, MODEL §3.3c)
+    IMPLAUSIBLE = "implausible"
+    #: the model failed on the sample (a bug; the state is held and the server keeps serving)
+    MODEL_ERROR = "model_error"
 
     @property
     def is_bad(self) -> bool:
@@ -92,6 +102,9 @@ class AdvisorSettings:
         Alarm when |moving mean of the residual| exceeds this [W] (the calibration's band).
     grid_dx_m : float
         Spacing of the reported load profile M(x) [m].
+    max_haulage_speed_m_per_s : float
+        Two positions further apart than this × their time step are a jump, not a path [m/s]
+        (default the machine limit of MODEL §6.1, 30.4 m/min).
     """
 
     load_following: LoadFollowing
@@ -101,9 +114,11 @@ class AdvisorSettings:
     residual_window_s: float = 60.0
     residual_band_w: float = 100e3
     grid_dx_m: float = 1.0
+    max_haulage_speed_m_per_s: float = 30.4 / 60.0
 
     def __post_init__(self):
-        for name in ("stale_limit_s", "residual_window_s", "residual_band_w", "grid_dx_m", "drum_speed_r_per_s"):
+        for name in ("stale_limit_s", "residual_window_s", "residual_band_w", "grid_dx_m", "drum_speed_r_per_s",
+                     "max_haulage_speed_m_per_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {v}")
@@ -277,19 +292,29 @@ class Advisor:
         """
         status = self.validate(sample, now_s)
         if status.is_bad:
-            self.last_advice = replace_status(self.last_advice, status)
-            return self.last_advice
+            return self._refuse(status)
         x = min(max(float(sample.shearer_position_m), 0.0), self.length_m)
         prev = self._last
         if prev is None:
             self._last, self._last_x = sample, x
             self.last_advice = self._advice(InputStatus.GOOD, sample.time_s)
             return self.last_advice
-        self._advance(prev, self._last_x, sample, x)
+        if abs(x - self._last_x) > self.s.max_haulage_speed_m_per_s * (sample.time_s - prev.time_s):
+            # the path in between is unknown: the state is held and the next piece starts here
+            self._last, self._last_x = sample, x
+            return self._refuse(InputStatus.IMPLAUSIBLE)
+        try:
+            self._advance(prev, self._last_x, sample, x)
+        except InfeasibleSpeedError:
+            return self._refuse(InputStatus.IMPLAUSIBLE)
         self._last, self._last_x = sample, x
         if sample.power_w is not None:
             self._add_residual(sample.time_s, float(sample.power_w) - self._power_w)
         self.last_advice = self._advice(InputStatus.GOOD, sample.time_s)
+        return self.last_advice
+
+    def _refuse(self, status: InputStatus) -> Advice:
+        self.last_advice = replace_status(self.last_advice, status)
         return self.last_advice
 
     # ------------------------------------------------------------------------------------------
@@ -298,21 +323,22 @@ class Advisor:
         dt = float(now.time_s - prev.time_s)
         dx = x1 - x0
         moving = abs(dx) > 1e-9
+        direction = (1 if dx > 0 else -1) if moving else self._direction
+        sigma = direction if direction != 0 else -1
+        v_q = abs(dx) / dt if moving else 0.0
+        v_j = float(prev.chain_speed_m_per_s)
+        # solve first: a piece the model refuses (InfeasibleSpeedError) leaves every counter as it was
+        res = front_piece(c, p, self.state, direction=sigma, x_start_m=[x0], haulage_speed_m_per_s=[v_q],
+                          chain_speed_m_per_s=[v_j], duration_s=[dt], rate_per_speed_kg_per_m=self.per_m,
+                          web_knots=self.web_knots if moving else (), t0_s=[float(prev.time_s)])
+        d = assemble_direction(res.history, p, [v_j])
+        self.state = res.end_state
         if moving:
-            sigma = 1 if dx > 0 else -1
             if sigma != self._pass_direction:  # a new pass starts when the shearer runs the other way
                 self._pass_direction = sigma
                 self._pass_energy_j = 0.0
                 self._pass_coal_kg = 0.0
             self._direction = sigma
-        sigma = self._direction if self._direction != 0 else -1
-        v_q = abs(dx) / dt if moving else 0.0
-        v_j = float(prev.chain_speed_m_per_s)
-        res = front_piece(c, p, self.state, direction=sigma, x_start_m=[x0], haulage_speed_m_per_s=[v_q],
-                          chain_speed_m_per_s=[v_j], duration_s=[dt], rate_per_speed_kg_per_m=self.per_m,
-                          web_knots=self.web_knots if moving else (), t0_s=[float(prev.time_s)])
-        self.state = res.end_state
-        d = assemble_direction(res.history, p, [v_j])
         self._pass_energy_j += float(d.totals.energy_j[0])
         self._pass_coal_kg += float(res.cut_kg[0])
         self._power_w = float(d.electrical_power_w[0, -1])

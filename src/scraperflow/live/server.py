@@ -56,7 +56,8 @@ AFC_STATES = {"STOPPED": 0, "RUNNING": 1, "REVERSE": 2}
 
 _BAD = {InputStatus.NON_FINITE: ua.StatusCodes.BadOutOfRange, InputStatus.OFF_FACE: ua.StatusCodes.BadOutOfRange,
         InputStatus.OUT_OF_ORDER: ua.StatusCodes.BadInvalidTimestamp,
-        InputStatus.STALE: ua.StatusCodes.BadInvalidTimestamp}
+        InputStatus.STALE: ua.StatusCodes.BadInvalidTimestamp, InputStatus.IMPLAUSIBLE: ua.StatusCodes.BadOutOfRange,
+        InputStatus.MODEL_ERROR: ua.StatusCodes.BadInternalError}
 
 
 def eu_information(unit: str) -> ua.EUInformation:
@@ -311,8 +312,12 @@ class LiveServer:
                             chain_speed_m_per_s=vals.get("ChainSpeed", math.nan),
                             power_w=None if "DrivePower" not in vals else power * 1e3,
                             drum_speed_r_per_s=None if "DrumSpeed" not in vals else drum / 60.0)
-            advice = self.advisor.step(sample, now_s=time.time())
-            status = advice.status
+            try:
+                advice = self.advisor.step(sample, now_s=time.time())
+                status = advice.status
+            except Exception:  # noqa: BLE001 - bad telemetry never stops the server
+                log.exception("the model failed on a sample; state held")
+                status, advice = InputStatus.MODEL_ERROR, self.advisor.last_advice
         if status.is_bad or not stamps:
             code = _BAD.get(status, ua.StatusCodes.BadInvalidTimestamp)
             for wv in writes:

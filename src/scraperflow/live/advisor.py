@@ -330,7 +330,8 @@ class Advisor:
         # solve first: a piece the model refuses (InfeasibleSpeedError) leaves every counter as it was
         res = front_piece(c, p, self.state, direction=sigma, x_start_m=[x0], haulage_speed_m_per_s=[v_q],
                           chain_speed_m_per_s=[v_j], duration_s=[dt], rate_per_speed_kg_per_m=self.per_m,
-                          web_knots=self.web_knots if moving else (), t0_s=[float(prev.time_s)])
+                          web_knots=self.web_knots if moving else (), t0_s=[0.0])  # piece-local time: epoch
+        # timestamps (~1.8e9 s) would cost the quadrature weights 7 digits
         d = assemble_direction(res.history, p, [v_j])
         self.state = res.end_state
         if moving:

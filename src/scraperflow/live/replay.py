@@ -64,6 +64,7 @@ class LiveClient:
         self.cert, self.key = cert, key
         self.client = Client(endpoint, timeout=timeout_s)
         self.client.application_uri = CLIENT_URI
+        self.client.session_timeout = 600_000  # what asyncua servers grant at most [ms] (no warning on connect)
         self._tmp: tempfile.TemporaryDirectory | None = None
         self.nodes: dict[str, object] = {}
 

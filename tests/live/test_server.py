@@ -6,12 +6,19 @@ import asyncio
 import math
 from datetime import datetime, timedelta, timezone
 
+import numpy as np
 import pytest
 from asyncua import Client, ua
 
+from scraperflow.adapter import cut_params
+from scraperflow.cycle.schedule import load_following_schedule
+from scraperflow.cycle.setup import load_following_settings
+from scraperflow.cycle.stages import Stage
+from scraperflow.params import StageKind
+
 from scraperflow.calibrate.log import read_log
 from scraperflow.live import Sample
-from scraperflow.live.replay import LiveClient, Mode, replay
+from scraperflow.live.replay import LiveClient, Mode
 from scraperflow.live.server import UNITS
 from scraperflow.live.telemetry import pass_log, samples_from_log
 from scraperflow.model import run_pass
@@ -28,27 +35,50 @@ def run(coro):
 
 def test_secure_replay_of_a_pass_matches_simulate(servers, tmp_path):
     """SignAndEncrypt, telemetry user: a whole pass from a drive log; the advice read back equals simulate."""
-    ep, srv = servers["strict"]
+    ep, _ = servers["strict"]
     sc = case_study()
     path = tmp_path / "pass.csv"
     pass_log(sc, dt_s=10.0).to_csv(path, index=False)
     samples = samples_from_log(read_log(path), sc.speeds.chain_speed_m_per_min / 60)
 
+    epoch = datetime.now(timezone.utc) - timedelta(seconds=samples[0].time_s)
+    rec, statuses = [], []
+
     async def go():
         async with LiveClient(ep, "plc", PASSWORDS["plc"], mode=Mode.SIGN_AND_ENCRYPT) as c:
             assert c.client.security_policy.Mode == ua.MessageSecurityMode.SignAndEncrypt
-            res = await replay(samples, c)
-            return res, await c.advice(), await c.nodes["LoadProfile"].read_value(), \
+            for s in samples:  # reading the recommendation after every sample
+                await c.send(s, epoch)
+                rec.append(await c.nodes["RecommendedChainSpeed"].read_value())
+                statuses.append(await c.nodes["TelemetryStatus"].read_value())
+            return await c.advice(), await c.nodes["LoadProfile"].read_value(), \
                 await c.nodes["LoadProfileGrid"].read_value()
 
-    res, adv, prof, grid = run(go())
+    adv, prof, grid = run(go())
     ref = run_pass(sc)
-    assert res.sent == len(samples) and res.bad == 0
+    # the recommendation is the load-following schedule of the same cut (§14) at the same moments, within 1 %;
+    # the offline schedule repeats the cycle, so its first L/(β v) seconds hold the previous cycle's coal:
+    # compare after that, once the conveyor has been swept by this pass's own load
+    lf = load_following_settings(sc)
+    c = cut_params(sc)
+    L = c.length_m
+    stage = Stage("cut to tail", StageKind.CUT, L, 0.0, sc.speeds.haulage_speed_m_per_min / 60,
+                  sc.speeds.drum_speed_r_per_min / 60, sc.speeds.chain_speed_m_per_min / 60, ((0.0, 1.0), (L, 1.0)))
+    sched = load_following_schedule([stage], c, lf)
+    t = np.array([s.time_s for s in samples[1:]])
+    got = np.array(rec[1:])
+    need = sched.speed_at(t - 1e-6)
+    late = t > L / (c.closure.surcharge_speed_ratio * lf.chain_speed_min_m_per_s)
+    assert late.sum() > 0.5 * t.size
+    assert np.max(np.abs(got[late] / need[late] - 1)) < 0.01
+    assert need[late].min() > 1.5 * lf.chain_speed_min_m_per_s  # the need binds: not the trivial v_min
+    assert set(statuses) == {"good"}
     assert adv["TelemetryStatus"] == "good"
     assert adv["PassEnergy"] == pytest.approx(ref.energy_j / 3.6e6, rel=5e-3)
     assert adv["PassCoal"] == pytest.approx(ref.coal_cut_kg / 1e3, rel=1e-6)
     assert len(prof) == len(grid) == 340
-    assert adv["ModelTime"] - samples[0].time_s == pytest.approx(srv.advisor.last_advice.time_s - samples[0].time_s)
+    # event time: the state is at the last sample's source timestamp
+    assert adv["ModelTime"] == pytest.approx(epoch.timestamp() + samples[-1].time_s, abs=1e-3)
 
 
 def test_sign_only_reads(servers):

@@ -48,6 +48,8 @@ ELSEWHERE = {
     "dem run": "needs LIGGGHTS: test_dem_run_is_quiet below (skipped without it)",
     "dem campaign": "needs the model stand-in of tests/dem/conftest.py: tests/dem/test_dem_campaign.py::test_campaign_cli",
     "scenario show": "prints the scenario as its product: test_scenario_show_prints_only_the_scenario",
+    "serve": "a server: its -q runs (--make-cert, and serving until SIGTERM) in tests/live/test_cli_live.py",
+    "replay": "needs a running server: its -q run in tests/live/test_cli_live.py::test_serve_replay_sigterm",
 }
 
 
@@ -147,5 +149,6 @@ def test_command_modules_print_only_through_the_ui_module():
         assert not re.search(r"(?<![\w.])Console\(", text), f"{path.name}: use _ui.console(), which honours -q"
         for m in re.finditer(r"click\.echo\((.*)", text):
             line = m.group(1)
-            ok = "err=True" in line or "error" in line or "scenario_to_toml" in line  # errors; scenario show's product
+            # errors; a command's product (scenario show's TOML, serve --hash-password's hash), marked so
+            ok = "err=True" in line or "error" in line or "scenario_to_toml" in line or "# product" in line
             assert ok, f"{path.name}: click.echo({line} — use _ui.echo() (or _ui.info() for a note)"

@@ -38,8 +38,9 @@ def _wait_for_line(proc, text: str, timeout_s: float) -> str:
 
 def test_serve_replay_sigterm(tmp_path):
     pki = tmp_path / "pki"
-    r = subprocess.run(CLI + ["serve", "--make-cert", str(pki)], capture_output=True, text=True, timeout=60)
+    r = subprocess.run(CLI + ["-q", "serve", "--make-cert", str(pki)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
+    assert r.stdout == "" and r.stderr == ""  # -q
     cert, key = pki / "server-cert.der", pki / "server-key.pem"
     assert cert.is_file() and key.is_file()
     h = subprocess.run(CLI + ["serve", "--hash-password"], input="face-plc-pw\n", capture_output=True, text=True,
@@ -66,6 +67,10 @@ def test_serve_replay_sigterm(tmp_path):
         assert "(0 marked Bad)" in rep.stdout
         kwh = float(rep.stdout.split("pass energy ")[1].split(" kWh")[0])
         assert kwh == pytest.approx(run_pass(sc).energy_j / 3.6e6, rel=5e-3)
+        # -q: nothing printed (the samples, now older than the state, are marked Bad and the replay still exits 0)
+        quiet = subprocess.run(CLI + ["-q", "replay", str(log), "--to", ep, "--user", "plc", "--speed", "0"],
+                               capture_output=True, text=True, timeout=60, env=env)
+        assert quiet.returncode == 0 and quiet.stdout == "" and quiet.stderr == "", (quiet.stdout, quiet.stderr)
         srv.send_signal(signal.SIGTERM)
         out, err = srv.communicate(timeout=20)
     finally:

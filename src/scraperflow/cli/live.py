@@ -68,7 +68,7 @@ def serve(scenario_file, endpoint, users_file, cert, key, make_cert, insecure, a
 
         pw = sys.stdin.readline().rstrip("\n")
         try:
-            click.echo(_hash(pw))
+            click.echo(_hash(pw))  # product: the hash is the output, printed under -q too
         except ValueError as err:
             raise InputError(f"--hash-password: {err}") from None
         return 0

@@ -35,7 +35,6 @@ a tag's own time span: those rows are dropped by the reader).
 
 from __future__ import annotations
 
-import math
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -44,6 +43,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from scraperflow.drivetrain import MissingDriveKeyError, motor_power_w, vfd_speed_factor_m_per_s_per_hz
 from scraperflow.errors import InputError
 from scraperflow.params import DriveTrain
 
@@ -312,12 +312,11 @@ def wide_frame(frame: pd.DataFrame, tm: TagMap, train: DriveTrain) -> tuple[pd.D
         tag = tags[0]
         v = at(tag)
         if tag.unit == "Hz":
-            missing = [k for k, val in (("drives.motor_pole_pairs", train.pole_pairs),
-                                        ("drives.gear_ratio", train.gear_ratio)) if val is None]
-            if missing:
-                raise TagError(f"{tag.label}: a VFD output frequency needs the scenario's {' and '.join(missing)} "
-                               "(v_j = f/p · 2π r / i)")
-            factor = 2 * math.pi * train.sprocket_radius_m / (train.pole_pairs * train.gear_ratio) * 60.0
+            try:
+                factor = vfd_speed_factor_m_per_s_per_hz(train) * 60.0
+            except MissingDriveKeyError as err:
+                raise TagError(f"{tag.label}: a VFD output frequency needs the scenario's {' and '.join(err.keys)} "
+                               "(v_j = f/p · 2π r / i)") from None
             v = v * factor
             notes["chain_speed"] = (f"{tag.name}: v_j = f/{train.pole_pairs} · 2π·{train.sprocket_radius_m:.4g} m / "
                                     f"{train.gear_ratio:g} = {factor:.5g} (m/min)/Hz")
@@ -356,7 +355,7 @@ def wide_frame(frame: pd.DataFrame, tm: TagMap, train: DriveTrain) -> tuple[pd.D
             i_a = at(tag)
             if np.any(i_a[np.isfinite(i_a)] < 0):
                 raise TagError(f"{tag.label}: negative motor current")
-            cols[f"power_{tag.drive}_kw"] = math.sqrt(3) * u * i_a * c / 1e3
+            cols[f"power_{tag.drive}_kw"] = motor_power_w(i_a, train, u, c) / 1e3
             how.append(f"{tag.name}: P = √3 · {u_tag.name if u_tag else f'{train.voltage_v:g} V'} · I · "
                        f"{c_tag.name if c_tag else f'{train.power_factor:g}'}")
         notes["power"] = "; ".join(how)

@@ -95,6 +95,7 @@ def serve(scenario_file, endpoint, users_file, cert, key, make_cert, insecure, a
         if not (math.isfinite(v) and v > 0):
             raise InputError(f"{name} must be finite and > 0, got {v}")
     from scraperflow.live import advisor_for
+    from scraperflow.live.inputs import DriveInputs
     from scraperflow.live.server import LiveServer, ServeConfig
     from scraperflow.live.users import load_users
     from scraperflow.scenario import load_scenario
@@ -102,10 +103,11 @@ def serve(scenario_file, endpoint, users_file, cert, key, make_cert, insecure, a
     users = load_users(users_file) if users_file is not None else {}
     if not users and not anonymous:
         raise InputError("--users: no users, and anonymous access is off: nobody could connect")
-    advisor = advisor_for(load_scenario(scenario_file), stale_limit_s=stale_limit_s,
+    scenario = load_scenario(scenario_file)
+    advisor = advisor_for(scenario, stale_limit_s=stale_limit_s,
                           residual_band_w=residual_band_kw * 1e3, residual_window_s=residual_window_s)
     server = LiveServer(advisor, ServeConfig(endpoint=endpoint, users=users, cert=cert, key=key, insecure=insecure,
-                                             anonymous=anonymous))
+                                             anonymous=anonymous), drives=DriveInputs.of(scenario))
 
     async def run():
         stop = asyncio.Event()

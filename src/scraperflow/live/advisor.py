@@ -51,6 +51,8 @@ class InputStatus(Enum):
     IMPLAUSIBLE = "implausible"
     #: the model failed on the sample (a bug; the state is held and the server keeps serving)
     MODEL_ERROR = "model_error"
+    #: a VFD frequency or motor current whose conversion needs a scenario key that is not set
+    MISSING_SCENARIO_KEY = "missing_scenario_key"
 
     @property
     def is_bad(self) -> bool:

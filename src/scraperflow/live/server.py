@@ -31,7 +31,9 @@ from asyncua.crypto.permission_rules import USER_TYPES, PermissionRuleset, User,
 from asyncua.common.utils import ServiceError
 from asyncua.server.user_managers import UserManager
 
-from scraperflow.live.advisor import Advice, Advisor, InputStatus, Sample
+from scraperflow.drivetrain import MissingDriveKeyError
+from scraperflow.live.advisor import Advice, Advisor, InputStatus, replace_status
+from scraperflow.live.inputs import ALTERNATIVES, DriveInputs, sample_from_inputs
 from scraperflow.live.users import Role, UserRecord, verify_password
 
 log = logging.getLogger("scraperflow.live")
@@ -48,7 +50,8 @@ UNITS = {
     "t/h": ("E18", "t/h", "tonne per hour"), "kg/m": ("KL", "kg/m", "kilogram per metre"),
     "kWh/t": ("KWH", "kWh/t", "kilowatt hour per tonne (no UNECE code: kWh shown per tonne)"),
     "%": ("P1", "%", "percent"), "-": ("C62", "-", "one (dimensionless, enumeration or text)"),
-    "s": ("SEC", "s", "second"),
+    "s": ("SEC", "s", "second"), "Hz": ("HTZ", "Hz", "hertz"), "A": ("AMP", "A", "ampere"),
+    "V": ("VLT", "V", "volt"),
 }
 
 #: AFCState values (OPC 40563-2 names)
@@ -57,7 +60,15 @@ AFC_STATES = {"STOPPED": 0, "RUNNING": 1, "REVERSE": 2}
 _BAD = {InputStatus.NON_FINITE: ua.StatusCodes.BadOutOfRange, InputStatus.OFF_FACE: ua.StatusCodes.BadOutOfRange,
         InputStatus.OUT_OF_ORDER: ua.StatusCodes.BadInvalidTimestamp,
         InputStatus.STALE: ua.StatusCodes.BadInvalidTimestamp, InputStatus.IMPLAUSIBLE: ua.StatusCodes.BadOutOfRange,
-        InputStatus.MODEL_ERROR: ua.StatusCodes.BadInternalError}
+        InputStatus.MODEL_ERROR: ua.StatusCodes.BadInternalError,
+        InputStatus.MISSING_SCENARIO_KEY: ua.StatusCodes.BadConfigurationError}
+
+
+def afc_state(chain_speed_m_per_s: float) -> int:
+    """AFCState of a reported chain speed: STOPPED at 0, REVERSE below, RUNNING above."""
+    if chain_speed_m_per_s > 0:
+        return AFC_STATES["RUNNING"]
+    return AFC_STATES["REVERSE"] if chain_speed_m_per_s < 0 else AFC_STATES["STOPPED"]
 
 
 def eu_information(unit: str) -> ua.EUInformation:
@@ -92,7 +103,14 @@ VARIABLES = (
     Var("Shearer", "HaulageSpeed", "m/min", ua.VariantType.Double, math.nan, "input", description="haulage speed (informational: the model takes v_q from the positions)"),
     Var("Shearer", "DrumSpeed", "r/min", ua.VariantType.Double, math.nan, "input", description="drum speed (for the drum-loading check)"),
     Var("AFC", "ChainSpeed", "m/s", ua.VariantType.Double, math.nan, "input", description="chain speed v_j"),
+    Var("AFC", "VFDFrequency", "Hz", ua.VariantType.Double, math.nan, "input", description="VFD output frequency f, instead of ChainSpeed: v_j = f/p * 2 pi r / i (drives.motor_pole_pairs, drives.gear_ratio, drives.sprocket_radius_m)"),
     Var("AFC", "DrivePower", "kW", ua.VariantType.Double, math.nan, "input", description="electrical input power of all drives"),
+    Var("AFC", "DrivePowerHead", "kW", ua.VariantType.Double, math.nan, "input", description="electrical input power of the head drive (with DrivePowerTail, instead of DrivePower: summed)"),
+    Var("AFC", "DrivePowerTail", "kW", ua.VariantType.Double, math.nan, "input", description="electrical input power of the tail drive"),
+    Var("AFC", "MotorCurrentHead", "A", ua.VariantType.Double, math.nan, "input", description="current of one head-drive motor, instead of the powers: P = n sqrt(3) U I cos phi, n the head motors"),
+    Var("AFC", "MotorCurrentTail", "A", ua.VariantType.Double, math.nan, "input", description="current of one tail-drive motor"),
+    Var("AFC", "MotorVoltage", "V", ua.VariantType.Double, math.nan, "input", description="line-to-line voltage U of the motors (unset: drives.motor_voltage_v)"),
+    Var("AFC", "MotorPowerFactor", "-", ua.VariantType.Double, math.nan, "input", description="cos phi of the motors (unset: drives.motor_power_factor)"),
     Var("AFC", "DeliveredFlow", "t/h", ua.VariantType.Double, math.nan, "input", description="belt scale at the head (stored, not used by the model)"),
     Var("AFC", "AFCState", "-", ua.VariantType.Int32, 0, "advice", description="0 STOPPED, 1 RUNNING, 2 REVERSE (OPC 40563-2 AFCState)"),
     Var("AFC", "Load", "%", ua.VariantType.Double, 0.0, "advice", description="trough utilisation max M / q_max (OPC 40563-2 Load)"),
@@ -168,7 +186,7 @@ class SecurityConfigError(ValueError):
 class LiveServer:
     """The advisor behind an OPC UA server. ``async with LiveServer(advisor, config) as srv: ...``."""
 
-    def __init__(self, advisor: Advisor, config: ServeConfig):
+    def __init__(self, advisor: Advisor, config: ServeConfig, drives: DriveInputs | None = None):
         if not config.insecure and (config.cert is None or config.key is None):
             raise SecurityConfigError("Basic256Sha256 needs --cert and --key (make them with --make-cert DIR); "
                                       "policy None only with --insecure")
@@ -177,6 +195,8 @@ class LiveServer:
         self.nodes: dict[str, object] = {}
         self._kind: dict[ua.NodeId, Var] = {}
         self._last_good: dict[str, float] = {}
+        self.drives = drives if drives is not None else DriveInputs.unknown()
+        self._afc_state = AFC_STATES["STOPPED"]
         self.steps = 0
         self.last_step_s = math.nan
 
@@ -290,49 +310,73 @@ class LiveServer:
 
     # ------------------------------------------------------------------------------------------
     async def _on_telemetry(self, writes: list[ua.WriteValue]) -> None:
-        t0 = time.perf_counter()
-        vals = dict(self._last_good)
-        stamps = []
+        values, stamps = {}, []
         for wv in writes:
             v = self._kind[wv.NodeId]
             if v.kind != "input":
                 continue
             raw = wv.Value.Value.Value if wv.Value.Value is not None else None
-            vals[v.name] = float(raw) if isinstance(raw, (int, float)) else math.nan
+            values[v.name] = float(raw) if isinstance(raw, (int, float)) else math.nan
             if wv.Value.SourceTimestamp is not None:
                 stamps.append(wv.Value.SourceTimestamp)
-        if not stamps:  # event time needs the source's timestamp; the server clock is never used
+        await self.feed(values, max(stamps) if stamps else None, mirror=False)
+
+    async def feed(self, values: dict[str, float], stamp: datetime | None, *, mirror: bool = True) -> InputStatus:
+        """One telemetry sample: the input values by name (address-space units) at source time ``stamp``.
+
+        A write request and a data change pulled from the mine's server (``--source``) both end
+        here. ``mirror``: also write the values into the input nodes (a write request has done so).
+        Returns the sample's status; the advice is published before this returns.
+        """
+        t0 = time.perf_counter()
+        vals = dict(self._last_good)
+        for name, value in values.items():
+            for alt in ALTERNATIVES.get(name, ()):
+                vals.pop(alt, None)
+            vals[name] = value
+        if mirror:
+            for name, value in values.items():
+                await self._write(name, float(value), stamp)
+        detail = ""
+        chain = math.nan
+        if stamp is None:  # event time needs the source's timestamp; the server clock is never used
             status = InputStatus.OUT_OF_ORDER
+            detail = "no_source_timestamp"
             advice = self.advisor.last_advice
         else:
-            t = max(stamps).replace(tzinfo=stamps[0].tzinfo or timezone.utc).timestamp()
-            drum = vals.get("DrumSpeed", math.nan)
-            power = vals.get("DrivePower", math.nan)
-            sample = Sample(time_s=t, shearer_position_m=vals.get("Position", math.nan),
-                            chain_speed_m_per_s=vals.get("ChainSpeed", math.nan),
-                            power_w=None if "DrivePower" not in vals else power * 1e3,
-                            drum_speed_r_per_s=None if "DrumSpeed" not in vals else drum / 60.0)
+            t = stamp.replace(tzinfo=stamp.tzinfo or timezone.utc).timestamp()
             try:
-                advice = self.advisor.step(sample, now_s=time.time())
-                status = advice.status
-            except Exception:  # noqa: BLE001 - bad telemetry never stops the server
-                log.exception("the model failed on a sample; state held")
-                status, advice = InputStatus.MODEL_ERROR, self.advisor.last_advice
-        if status.is_bad or not stamps:
+                sample = sample_from_inputs(vals, t, self.drives)
+            except MissingDriveKeyError as err:
+                status, advice = InputStatus.MISSING_SCENARIO_KEY, self.advisor.last_advice
+                detail = f"{status.value}: {', '.join(err.keys)}"
+                self.advisor.last_advice = replace_status(advice, status)
+            else:
+                chain = sample.chain_speed_m_per_s
+                try:
+                    advice = self.advisor.step(sample, now_s=time.time())
+                    status = advice.status
+                except Exception:  # noqa: BLE001 - bad telemetry never stops the server
+                    log.exception("the model failed on a sample; state held")
+                    status, advice = InputStatus.MODEL_ERROR, self.advisor.last_advice
+        if math.isfinite(chain):
+            self._afc_state = afc_state(chain)
+        if status.is_bad or stamp is None:
             code = _BAD.get(status, ua.StatusCodes.BadInvalidTimestamp)
-            for wv in writes:
-                if self._kind[wv.NodeId].kind == "input":
-                    await self.server.write_attribute_value(wv.NodeId, ua.DataValue(StatusCode=ua.StatusCode(code),
-                                                            SourceTimestamp=wv.Value.SourceTimestamp))
-            await self._write("TelemetryStatus", status.value if stamps else "no_source_timestamp")
+            for name in values:
+                await self.server.write_attribute_value(self.nodes[name].nodeid, ua.DataValue(
+                    StatusCode=ua.StatusCode(code), SourceTimestamp=stamp))
+            await self._write("TelemetryStatus", detail or status.value)
+            await self._write("AFCState", self._afc_state, stamp)
         else:
-            for wv in writes:
-                v = self._kind[wv.NodeId]
-                if v.kind == "input":
-                    self._last_good[v.name] = vals[v.name]
-            await self._publish(advice, max(stamps))
+            for name in values:
+                for alt in ALTERNATIVES.get(name, ()):
+                    self._last_good.pop(alt, None)
+                self._last_good[name] = vals[name]
+            await self._publish(advice, stamp)
         self.steps += 1
         self.last_step_s = time.perf_counter() - t0
+        return status
 
     async def _write(self, name: str, value, stamp: datetime | None = None) -> None:
         v = next(x for x in VARIABLES if x.name == name)
@@ -342,8 +386,7 @@ class LiveServer:
                                                              ServerTimestamp=datetime.now(timezone.utc)))
 
     async def _publish(self, a: Advice, stamp: datetime) -> None:
-        vj = self._last_good.get("ChainSpeed", math.nan)
-        state = AFC_STATES["RUNNING"] if vj > 0 else AFC_STATES["STOPPED"]
+        state = self._afc_state
         kw = lambda w: float(w) / 1e3  # noqa: E731
         for name, value in (
                 ("AFCState", state), ("Load", a.trough_utilisation_pct),

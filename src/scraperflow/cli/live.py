@@ -55,8 +55,12 @@ def _check_endpoint(endpoint: str) -> None:
               help="Length of the residual's moving mean [s].")
 @click.option("--hash-password", is_flag=True, default=False,
               help="Read a password on stdin, print its hash for the users file, and exit.")
+@click.option("--source", "source", default=None, metavar="ENDPOINT",
+              help="Pull telemetry as a client from this OPC UA server (the mine's), with --node-map.")
+@click.option("--node-map", "node_map_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="TOML: which node of --source is which input, its unit, and [source] security (docs/live.md).")
 def serve(scenario_file, endpoint, users_file, cert, key, make_cert, insecure, anonymous, stale_limit_s,
-          residual_band_kw, residual_window_s, hash_password):
+          residual_band_kw, residual_window_s, hash_password, source, node_map_file):
     """Serve the live advisory of SCENARIO (default: the embedded case study) over OPC UA.
 
     Telemetry (shearer position, chain speed, drive power) is written by a client with the
@@ -87,7 +91,11 @@ def serve(scenario_file, endpoint, users_file, cert, key, make_cert, insecure, a
     if cert is None and not insecure:
         raise InputError("--cert/--key: Basic256Sha256 needs a certificate (make one with --make-cert DIR); "
                          "policy None only with --insecure")
-    for name, p in (("--cert", cert), ("--key", key), ("--users", users_file)):
+    if (source is None) != (node_map_file is None):
+        raise InputError("--source and --node-map go together")
+    if source is not None:
+        _check_endpoint(source)
+    for name, p in (("--cert", cert), ("--key", key), ("--users", users_file), ("--node-map", node_map_file)):
         if p is not None and not p.is_file():
             raise InputError(f"{name}: file not found: {p}")
     for name, v in (("--stale-limit-s [s]", stale_limit_s), ("--residual-band-kw [kW]", residual_band_kw),
@@ -100,6 +108,11 @@ def serve(scenario_file, endpoint, users_file, cert, key, make_cert, insecure, a
     from scraperflow.live.users import load_users
     from scraperflow.scenario import load_scenario
 
+    node_map = None
+    if node_map_file is not None:
+        from scraperflow.live.source import load_node_map
+
+        node_map = load_node_map(node_map_file, insecure=insecure)
     users = load_users(users_file) if users_file is not None else {}
     if not users and not anonymous:
         raise InputError("--users: no users, and anonymous access is off: nobody could connect")
@@ -114,11 +127,26 @@ def serve(scenario_file, endpoint, users_file, cert, key, make_cert, insecure, a
         loop = asyncio.get_running_loop()
         for s in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(s, stop.set)
+        feed = None
+        if node_map is not None:
+            from scraperflow.live.source import SourceFeed
+
+            feed = SourceFeed(server, source, node_map)
+            try:
+                await feed.connect()  # every mapped node resolved before serving (NodeMapError names a missing one)
+            except (OSError, asyncio.TimeoutError, ua.UaError) as err:
+                raise InputError(f"--source {source}: cannot connect: {type(err).__name__}: {err}") from None
         async with server:
-            _ui.echo(f"serving {endpoint}", err=False)
+            if feed is not None:
+                await feed.start()
+            _ui.echo(f"serving {endpoint}" + (f" (telemetry from {source})" if feed else ""), err=False)
             sys.stdout.flush()
             await stop.wait()
+            if feed is not None:
+                await feed.stop()
             _ui.echo(f"stopping after {server.steps} telemetry steps")
+
+    from asyncua import ua
 
     try:
         asyncio.run(run())

@@ -19,6 +19,18 @@ PASSWORDS = {"plc": "plc-secret", "eng": "eng-secret", "ro": "ro-secret"}
 ROLES = {"plc": Role.TELEMETRY, "eng": Role.ENGINEER, "ro": Role.READONLY}
 
 
+async def serve_and(scenario, drives, body):
+    """Run ``await body(endpoint, server)`` against a LiveServer (insecure; users plc/ro, password NAME-pw)
+    in the caller's event loop; stopped when ``body`` returns."""
+    from scraperflow.live.server import LiveServer, ServeConfig
+
+    ep = f"opc.tcp://127.0.0.1:{free_port()}/scraperflow"
+    users = {n: UserRecord(n, r, hash_password(n + "-pw")) for n, r in (("plc", Role.TELEMETRY), ("ro", Role.READONLY))}
+    srv = LiveServer(advisor_for(scenario), ServeConfig(endpoint=ep, users=users, insecure=True), drives=drives)
+    async with srv:
+        return await body(ep, srv)
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

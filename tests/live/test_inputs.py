@@ -13,12 +13,10 @@ from scraperflow.drivetrain import MissingDriveKeyError
 from scraperflow.live import Sample, advisor_for
 from scraperflow.live.inputs import DriveInputs, sample_from_inputs
 from scraperflow.live.replay import LiveClient, Mode
-from scraperflow.live.server import LiveServer, ServeConfig
 from scraperflow.live.telemetry import pass_log
-from scraperflow.live.users import Role, UserRecord, hash_password
 from scraperflow.scenario import case_study
 
-from .conftest import free_port  # noqa: TID252
+from .conftest import serve_and  # noqa: TID252
 
 P, I_GEAR, R, U, COS = 2, 40.0, 0.35, 3300.0, 0.86
 
@@ -49,15 +47,6 @@ def test_sample_from_inputs_converts_each_form():
     assert s.power_w == pytest.approx(2 * math.sqrt(3) * 1000 * 10 * 0.5)
     with pytest.raises(MissingDriveKeyError, match="drives.motor_pole_pairs"):
         sample_from_inputs({"Position": 1.0, "VFDFrequency": 50.0}, 0.0, DriveInputs.of(case_study()))
-
-
-async def _serve_and(scenario, drives, body):
-    ep = f"opc.tcp://127.0.0.1:{free_port()}/scraperflow"
-    users = {n: UserRecord(n, r, hash_password(n + "-pw")) for n, r in (("plc", Role.TELEMETRY),
-                                                                        ("ro", Role.READONLY))}
-    srv = LiveServer(advisor_for(scenario), ServeConfig(endpoint=ep, users=users, insecure=True), drives=drives)
-    async with srv:
-        return await body(ep, srv)
 
 
 def test_vfd_and_currents_give_the_advice_of_chain_speed_and_power():
@@ -98,7 +87,7 @@ def test_vfd_and_currents_give_the_advice_of_chain_speed_and_power():
             assert eu.DisplayName.Text == "A"
             return adv, srv.advisor.last_advice
 
-    adv, got = asyncio.run(asyncio.wait_for(_serve_and(sc, DriveInputs.of(sc), body), 60))
+    adv, got = asyncio.run(asyncio.wait_for(serve_and(sc, DriveInputs.of(sc), body), 60))
     assert adv["TelemetryStatus"] == "good"
     assert got.pass_energy_kwh == pytest.approx(want.pass_energy_kwh, rel=1e-9)
     assert got.residual_w == pytest.approx(want.residual_w, rel=1e-6, abs=1e-3)  # measured − predicted [W]
@@ -123,7 +112,7 @@ def test_a_conversion_without_its_scenario_key_is_bad_and_names_it():
             await c.send(Sample(1.0, 101.0, 0.7), ts)
             return status, dv.StatusCode, await c.nodes["TelemetryStatus"].read_value()
 
-    status, code, after = asyncio.run(asyncio.wait_for(_serve_and(sc, DriveInputs.of(sc), body), 60))
+    status, code, after = asyncio.run(asyncio.wait_for(serve_and(sc, DriveInputs.of(sc), body), 60))
     assert status == "missing_scenario_key: drives.motor_pole_pairs, drives.gear_ratio"
     assert code.value == ua.StatusCodes.BadConfigurationError
     assert after == "good"

@@ -10,6 +10,10 @@ piece left, and its :class:`~scraperflow.coalflow.history.LoadHistory` goes thro
 assembly (:func:`~scraperflow.passmodel.assemble_direction`). A replay at any speed therefore gives
 the same numbers as real time.
 
+A sample with the chain stopped (v_j = 0) is good: the load stands still while the chain stands,
+and the shearer may not cut meanwhile (refused as implausible). A negative chain speed (the chain
+in reverse) is refused with :attr:`InputStatus.CHAIN_REVERSE`: front tracking needs v_j > 0.
+
 A sample that is out of order, stale, non-finite or off the face is refused with a Bad
 :class:`InputStatus` and the state is held: the next good sample continues from the last good one.
 A position jump (faster than the machine can haul) is refused too, with the state held, but the
@@ -53,6 +57,9 @@ class InputStatus(Enum):
     MODEL_ERROR = "model_error"
     #: a VFD frequency or motor current whose conversion needs a scenario key that is not set
     MISSING_SCENARIO_KEY = "missing_scenario_key"
+    #: a negative chain speed: the chain runs in reverse, which the model refuses (front tracking
+    #: needs v_j > 0: coal travels towards the head only)
+    CHAIN_REVERSE = "chain_reverse"
 
     @property
     def is_bad(self) -> bool:
@@ -266,8 +273,10 @@ class Advisor:
         vals += [v for v in (sample.power_w, sample.drum_speed_r_per_s) if v is not None]
         if not all(math.isfinite(float(v)) for v in vals):
             return InputStatus.NON_FINITE
-        if sample.chain_speed_m_per_s <= 0 or (sample.drum_speed_r_per_s is not None and sample.drum_speed_r_per_s <= 0):
+        if sample.drum_speed_r_per_s is not None and sample.drum_speed_r_per_s <= 0:
             return InputStatus.NON_FINITE
+        if sample.chain_speed_m_per_s < 0:
+            return InputStatus.CHAIN_REVERSE
         tol = self.s.position_tolerance_m
         if not (-tol <= sample.shearer_position_m <= self.length_m + tol):
             return InputStatus.OFF_FACE
@@ -329,6 +338,9 @@ class Advisor:
         sigma = direction if direction != 0 else -1
         v_q = abs(dx) / dt if moving else 0.0
         v_j = float(prev.chain_speed_m_per_s)
+        if v_j == 0.0:
+            self._hold_stopped(dt, moving)
+            return
         # solve first: a piece the model refuses (InfeasibleSpeedError) leaves every counter as it was
         res = front_piece(c, p, self.state, direction=sigma, x_start_m=[x0], haulage_speed_m_per_s=[v_q],
                           chain_speed_m_per_s=[v_j], duration_s=[dt], rate_per_speed_kg_per_m=self.per_m,
@@ -376,6 +388,18 @@ class Advisor:
             env = max(env, v - a * (t1 - t_clear))
         self._target = max(lf.chain_speed_min_m_per_s, self._holds.speed())
         self._rec = max(self._target, env)
+
+    def _hold_stopped(self, dt: float, moving: bool) -> None:
+        """A piece with the chain stopped (v_j = 0): nothing moves and no power is drawn.
+
+        Cutting with the chain stopped has no solution (the coal cannot be carried off): refused
+        as implausible, state held. Otherwise the load stands still, so the hold windows of the
+        load-following target move on by the stop's duration (the coal is still on the conveyor).
+        """
+        if moving:
+            raise InfeasibleSpeedError("the shearer moved while the chain stood (v_j = 0)")
+        self._holds.items = deque((t + dt, v) for t, v in self._holds.items)
+        self._power_w = 0.0
 
     def _add_residual(self, t: float, r: float) -> None:
         self._residual = r

@@ -61,7 +61,8 @@ _BAD = {InputStatus.NON_FINITE: ua.StatusCodes.BadOutOfRange, InputStatus.OFF_FA
         InputStatus.OUT_OF_ORDER: ua.StatusCodes.BadInvalidTimestamp,
         InputStatus.STALE: ua.StatusCodes.BadInvalidTimestamp, InputStatus.IMPLAUSIBLE: ua.StatusCodes.BadOutOfRange,
         InputStatus.MODEL_ERROR: ua.StatusCodes.BadInternalError,
-        InputStatus.MISSING_SCENARIO_KEY: ua.StatusCodes.BadConfigurationError}
+        InputStatus.MISSING_SCENARIO_KEY: ua.StatusCodes.BadConfigurationError,
+        InputStatus.CHAIN_REVERSE: ua.StatusCodes.BadOutOfRange}
 
 
 def afc_state(chain_speed_m_per_s: float) -> int:

@@ -171,3 +171,64 @@ def test_a_missing_node_is_refused_at_start(tmp_path):
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip() and "WARNING" not in ln]
     assert len(lines) == 1, proc.stderr
     assert "inputs.chain_speed" in lines[0] and "NoSuchChainSpeed" in lines[0]
+
+
+def test_source_over_sign_and_encrypt_with_a_user(tmp_path, certs):
+    """The [source] table: Basic256Sha256 SignAndEncrypt, a client certificate, user and password file."""
+    from asyncua import Client
+    from asyncua.crypto.permission_rules import User, UserRole
+    from asyncua.server.user_managers import UserManager
+
+    seen = {}
+
+    class _OnlyScraperflow(UserManager):
+        def get_user(self, iserver, username=None, password=None, certificate=None):
+            seen["login"] = (username, password, certificate is not None)
+            return User(role=UserRole.User, name=username) if (username, password) == ("sf", "mine-pw") else None
+
+    cert, key = certs
+
+    async def go():
+        ccert, ckey = await Client("opc.tcp://127.0.0.1:1").setup_self_signed_certificate(
+            tmp_path / "client-key.pem", tmp_path / "client-cert.der")
+        (tmp_path / "pw").write_text("mine-pw\n")
+        ep = f"opc.tcp://127.0.0.1:{free_port()}/mine"
+        mine = Server(user_manager=_OnlyScraperflow())
+        await mine.init()
+        mine.set_endpoint(ep)
+        await mine.load_certificate(str(cert))
+        await mine.load_private_key(str(key))
+        mine.set_security_policy([ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt])
+        mine.set_identity_tokens([ua.UserNameIdentityToken])
+        idx = await mine.register_namespace(MINE_NS)
+        face = await mine.nodes.objects.add_object(idx, "Face")
+        await face.add_variable(ua.NodeId("Face.ShearerPos", idx), f"{idx}:ShearerPos", 0.0)
+        await face.add_variable(idx, "ChainSpeed_m_min", 0.0)
+        await face.add_variable(idx, "DrivePower_kW", 0.0)
+        await mine.start()
+        nm_path = _node_map(tmp_path, idx)
+        nm_path.write_text(nm_path.read_text().replace('policy = "None"', f'''policy = "Basic256Sha256"
+mode = "SignAndEncrypt"
+certificate = "{ccert.name}"
+private_key = "{ckey.name}"
+user = "sf"
+password_file = "pw"'''))
+        live = LiveServer(advisor_for(case_study()), ServeConfig(endpoint=f"opc.tcp://127.0.0.1:{free_port()}/a",
+                                                                 insecure=True))
+        try:
+            async with live:
+                feed = SourceFeed(live, ep, load_node_map(nm_path))
+                await feed.connect()
+                mode = feed.client.security_policy.Mode
+                await feed.stop()
+                # a wrong password is refused by the mine's server
+                (tmp_path / "pw").write_text("wrong\n")
+                with pytest.raises(ua.UaError):
+                    await SourceFeed(live, ep, load_node_map(nm_path)).connect()
+        finally:
+            await mine.stop()
+        return mode
+
+    mode = asyncio.run(asyncio.wait_for(go(), 60))
+    assert mode == ua.MessageSecurityMode.SignAndEncrypt
+    assert seen["login"][0] == "sf"

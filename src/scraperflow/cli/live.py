@@ -63,8 +63,9 @@ def serve(scenario_file, endpoint, users_file, cert, key, make_cert, insecure, a
           residual_band_kw, residual_window_s, hash_password, source, node_map_file):
     """Serve the live advisory of SCENARIO (default: the embedded case study) over OPC UA.
 
-    Telemetry (shearer position, chain speed, drive power) is written by a client with the
-    telemetry role; the advice (load profile, recommended chain speed, power, energy) is
+    Telemetry (shearer position, chain speed or VFD frequency, drive power or motor currents) is
+    written by a client with the telemetry role, or pulled from the mine's server with --source
+    and --node-map; the advice (load profile, recommended chain speed, power, energy) is
     read-only. Runs until SIGTERM or Ctrl-C, then stops cleanly (exit 0).
     """
     if hash_password:

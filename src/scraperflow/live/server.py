@@ -6,13 +6,16 @@ Address space (namespace ``urn:scraperflow:live``; docs/live.md lists the browse
   ``HaulageSpeed`` [m/min], ``DrumSpeed`` [r/min] (names of OPC 40561-2 ShearerLoaderType where
   it has them);
 * ``Objects/AFC`` (``ScraperflowAFCType``): ``AFCState``, ``Load`` [%] (OPC 40563-2 AFCType),
-  ``ChainSpeed`` [m/s], ``DrivePower`` [kW], ``DeliveredFlow`` [t/h] and the ``Advice`` and
-  ``Settings`` folders.
+  ``ChainSpeed`` [m/s] or ``VFDFrequency`` [Hz], ``DrivePower`` [kW] or ``DrivePowerHead`` and
+  ``DrivePowerTail`` [kW] or ``MotorCurrentHead`` and ``MotorCurrentTail`` [A] (with
+  ``MotorVoltage`` [V], ``MotorPowerFactor`` [-]; :mod:`scraperflow.live.inputs`),
+  ``DeliveredFlow`` [t/h] and the ``Advice`` and ``Settings`` folders.
 
 Every variable carries an ``EngineeringUnits`` property (EUInformation, UNECE codes). The telemetry
 inputs are writable by the telemetry role only, the settings by the engineer role only, the advice
 by nobody. Each write request that carries telemetry is one sample at the source timestamp of its
-values (event time); the advice is updated before the write returns.
+values (event time); the advice is updated before the write returns. Telemetry pulled from the
+mine's server (:mod:`scraperflow.live.source`) takes the same path, :meth:`LiveServer.feed`.
 """
 
 from __future__ import annotations

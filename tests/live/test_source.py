@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import signal
 import subprocess
 import sys
 import threading
@@ -133,44 +134,95 @@ def test_node_map_refusals(tmp_path):
     assert spec.convert(11) == pytest.approx(10 * 1.75)
 
 
+class _MineThread:
+    """The 'mine' server in a daemon thread with its own loop; ``call(coro)`` runs a coroutine there."""
+
+    def __init__(self, ep: str):
+        self.ep, self.ready, self.stop = ep, threading.Event(), None
+        self.loop = asyncio.new_event_loop()
+        self.thread = threading.Thread(target=lambda: self.loop.run_until_complete(self._main()), daemon=True)
+
+    async def _main(self):
+        self.stop = asyncio.Event()
+        self.srv, self.idx, self.nodes = await _mine_server(self.ep)
+        self.ready.set()
+        try:
+            await asyncio.wait_for(self.stop.wait(), 120)
+        except asyncio.TimeoutError:
+            pass
+        await self.srv.stop()
+
+    def call(self, coro, timeout_s: float = 10):
+        return asyncio.run_coroutine_threadsafe(coro, self.loop).result(timeout_s)
+
+    def __enter__(self):
+        self.thread.start()
+        assert self.ready.wait(30), "mine server did not start"
+        return self
+
+    def __exit__(self, *exc):
+        self.loop.call_soon_threadsafe(self.stop.set)
+        self.thread.join(20)
+
+
+CLI = [sys.executable, "-m", "scraperflow"]
+
+
 def test_a_missing_node_is_refused_at_start(tmp_path):
     """``serve --source`` with a node the mine's server lacks: one line naming it, exit 2."""
-    mine_ep = f"opc.tcp://127.0.0.1:{free_port()}/mine"
-    ready, stop = threading.Event(), None
-    box = {}
-
-    def run_mine():
-        async def main():
-            nonlocal stop
-            stop = asyncio.Event()
-            srv, idx, _ = await _mine_server(mine_ep)
-            box["idx"] = idx
-            ready.set()
-            try:
-                await asyncio.wait_for(stop.wait(), 90)
-            except asyncio.TimeoutError:
-                pass
-            await srv.stop()
-        box["loop"] = asyncio.new_event_loop()
-        box["loop"].run_until_complete(main())
-
-    th = threading.Thread(target=run_mine, daemon=True)
-    th.start()
-    assert ready.wait(30)
-    try:
-        idx = box["idx"]
+    with _MineThread(f"opc.tcp://127.0.0.1:{free_port()}/mine") as mine:
+        idx = mine.idx
         nm = _node_map(tmp_path, idx, chain_node=f"{idx}:Face/{idx}:NoSuchChainSpeed")
-        proc = subprocess.run([sys.executable, "-m", "scraperflow", "serve", "--insecure", "--anonymous",
-                               "--endpoint", f"opc.tcp://127.0.0.1:{free_port()}/scraperflow",
-                               "--source", mine_ep, "--node-map", str(nm)],
+        proc = subprocess.run(CLI + ["serve", "--insecure", "--anonymous",
+                                     "--endpoint", f"opc.tcp://127.0.0.1:{free_port()}/scraperflow",
+                                     "--source", mine.ep, "--node-map", str(nm)],
                               capture_output=True, text=True, timeout=60)
-    finally:
-        box["loop"].call_soon_threadsafe(stop.set)
-        th.join(20)
     assert proc.returncode == 2, proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip() and "WARNING" not in ln]
     assert len(lines) == 1, proc.stderr
     assert "inputs.chain_speed" in lines[0] and "NoSuchChainSpeed" in lines[0]
+
+
+def test_serve_source_as_a_process(tmp_path):
+    """``scraperflow serve --source`` pulls samples the mine's server publishes; SIGTERM stops it cleanly."""
+    from .test_cli_live import _wait_for_line  # noqa: TID252
+
+    with _MineThread(f"opc.tcp://127.0.0.1:{free_port()}/mine") as mine:
+        nm = _node_map(tmp_path, mine.idx)
+        ep = f"opc.tcp://127.0.0.1:{free_port()}/scraperflow"
+        srv = subprocess.Popen(CLI + ["serve", "--insecure", "--anonymous", "--endpoint", ep, "--source", mine.ep,
+                                      "--node-map", str(nm)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+        try:
+            banner = _wait_for_line(srv, "serving", 60)
+            epoch = datetime.now(timezone.utc) - timedelta(seconds=10)
+
+            async def publish(k):
+                ts = epoch + timedelta(seconds=k)
+                for key, val in (("pos", 340.0 - 0.1 * k), ("chain", 36.0), ("power", 400.0)):
+                    await mine.srv.write_attribute_value(mine.nodes[key].nodeid, ua.DataValue(
+                        ua.Variant(val, ua.VariantType.Double), SourceTimestamp=ts))
+
+            for k in range(5):
+                mine.call(publish(k))
+                time.sleep(0.3)
+
+            async def read():
+                async with LiveClient(ep, mode=Mode.NONE) as c:
+                    return await c.advice()
+
+            adv = asyncio.run(asyncio.wait_for(read(), 30))
+            srv.send_signal(signal.SIGTERM)
+            out, err = srv.communicate(timeout=20)
+        finally:
+            if srv.poll() is None:
+                srv.kill()
+                srv.communicate(timeout=10)
+    assert srv.returncode == 0, err
+    assert adv["TelemetryStatus"] == "good"
+    assert adv["ModelTime"] == pytest.approx((epoch + timedelta(seconds=4)).timestamp(), abs=1e-6)
+    assert adv["PassCoal"] > 0
+    assert f"telemetry from {mine.ep}" in banner and "stopping after" in out and "Traceback" not in err
 
 
 def test_source_over_sign_and_encrypt_with_a_user(tmp_path, certs):

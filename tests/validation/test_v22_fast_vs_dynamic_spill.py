@@ -57,8 +57,14 @@ def dynamic_has_flight_spill():
     assert abs(spill / const - 1) > 10 * TOL, "dynamic_pass ignores transport_model = flight_spill"
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("sigma, spacing", CELLS, ids=[f"sigma{s:+d}-Lsh{l:g}" for s, l in CELLS])
+def _cell(sigma, spacing):
+    """Both directions at the case study's drum spacing run in the suite; the two cells without drum
+    spacing carry the ``matrix`` mark (deselected by default, run by CI: .ci/run)."""
+    marks = [pytest.mark.slow] + ([pytest.mark.matrix] if spacing == 0 else [])
+    return pytest.param(sigma, spacing, marks=marks, id=f"sigma{sigma:+d}-Lsh{spacing:g}")
+
+
+@pytest.mark.parametrize("sigma, spacing", [_cell(s, sp) for s, sp in CELLS])
 def test_v22_fast_matches_dynamic_energy(dynamic_has_flight_spill, sigma, spacing):
     c, p = _params(sigma, spacing)
     pts = box_points(np.random.default_rng(22 + CELLS.index((sigma, spacing))), 20)

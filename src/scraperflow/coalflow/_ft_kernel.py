@@ -41,14 +41,6 @@ def _phi(m, bm, bp, sl):
 
 
 @njit(cache=True)
-def _rh(a, b, bm, bp, sl):
-    """Rankine–Hugoniot speed of φ between states a and b [per unit v_j]."""
-    if a == b:
-        return 1.0
-    return (_phi(b, bm, bp, sl) - _phi(a, bm, bp, sl)) / (b - a)
-
-
-@njit(cache=True)
 def _source_out(m_minus, u_rel, r_rel, bm, bp, sl):
     """M_+ with φ(M_+) − u M_+ = φ(M_−) − u M_− + r (ψ = φ − u M increasing); −1 when no root."""
     target = _phi(m_minus, bm, bp, sl) - u_rel * m_minus + r_rel
@@ -123,6 +115,34 @@ def _riemann(pos, kind, sid, val, n, i, x, left, right, bm, cap):
         return n, FULL_WALLS, left
     n = _insert(pos, kind, sid, val, n, j, x, FRONT, -1, right)
     return n, OK, left
+
+
+@njit(cache=True)
+def _emit(pos, kind, sid, val, n, i, old_plus, u_rel, r_rel, r_hi_rel, bm, bp, sl, cap):
+    """Source i emits: M_+ from the state left of it, and the Riemann problem (M_+, old M_+) right of it.
+
+    Returns (n, status, the state emitted at the step's largest rate ``r_hi_rel``: the peak of a ramp).
+    """
+    m_new = _source_out(val[i], u_rel, r_rel, bm, bp, sl)
+    if m_new < 0.0:
+        return n, NO_ROOT, 0.0
+    n, st, pk = _riemann(pos, kind, sid, val, n, i + 1, pos[i], m_new, old_plus, bm, cap)
+    if st != OK:
+        return n, st, 0.0
+    val[i + 1] = m_new
+    return n, OK, _source_out(val[i], u_rel, r_hi_rel, bm, bp, sl)
+
+
+@njit(cache=True)
+def _write_node(nn, t, acc, head, node_t, node_m, node_h, node_mb, node_hb, node_head):
+    """Node nn: time, the four integrals of ``acc`` and the head load; returns nn + 1."""
+    node_t[nn] = t
+    node_m[nn] = acc[0]
+    node_h[nn] = acc[1]
+    node_mb[nn] = acc[2]
+    node_hb[nn] = acc[3]
+    node_head[nn] = head
+    return nn + 1
 
 
 @njit(cache=True)
@@ -362,14 +382,10 @@ def piece(bm, bp, sl,
             while i < n:
                 if kind[i] == SOURCE:
                     s = sid[i]
-                    m_new = _source_out(val[i], s_spd[s] / v_j, s_rate[s] / v_j, bm, bp, sl)
-                    if m_new < 0.0:
-                        return 0, nn, cut, delivered, peak, NO_ROOT
-                    n, st, pk = _riemann(pos, kind, sid, val, n, i + 1, pos[i], m_new, val[i + 1], bm, wall_cap)
+                    n, st, m_hi = _emit(pos, kind, sid, val, n, i, val[i + 1], s_spd[s] / v_j, s_rate[s] / v_j,
+                                        s_rate_hi[s] / v_j, bm, bp, sl, wall_cap)
                     if st != OK:
                         return 0, nn, cut, delivered, peak, st
-                    val[i + 1] = m_new
-                    m_hi = _source_out(val[i], s_spd[s] / v_j, s_rate_hi[s] / v_j, bm, bp, sl)
                     if m_hi > peak:
                         peak = m_hi
                 i += 1
@@ -395,13 +411,7 @@ def piece(bm, bp, sl,
         # ---- record a node
         if nn >= node_cap:
             return 0, nn, cut, delivered, peak, FULL_NODES
-        node_t[nn] = t
-        node_m[nn] = acc[0]
-        node_h[nn] = acc[1]
-        node_mb[nn] = acc[2]
-        node_hb[nn] = acc[3]
-        node_head[nn] = val[n]
-        nn += 1
+        nn = _write_node(nn, t, acc, val[n], node_t, node_m, node_h, node_mb, node_hb, node_head)
         if t >= duration:
             break
         # ---- next event
@@ -482,15 +492,11 @@ def piece(bm, bp, sl,
                 s = sid[i + 1]
                 old_plus = val[i + 2]
                 n = _remove(pos, kind, sid, val, n, i, True)  # the front and the region between it and the source
-                m_new = _source_out(val[i], s_spd[s] / v_j, s_rate[s] / v_j, bm, bp, sl)
-                if m_new < 0.0:
-                    return 0, nn, cut, delivered, peak, NO_ROOT
-                # the source is now wall i; its right region val[i+1] holds old M_+
-                n, st, pk = _riemann(pos, kind, sid, val, n, i + 1, x, m_new, old_plus, bm, wall_cap)
+                # the source is now wall i (at x); its right region holds the old M_+
+                n, st, m_hi = _emit(pos, kind, sid, val, n, i, old_plus, s_spd[s] / v_j, s_rate[s] / v_j,
+                                    s_rate_hi[s] / v_j, bm, bp, sl, wall_cap)
                 if st != OK:
                     return 0, nn, cut, delivered, peak, st
-                val[i + 1] = m_new
-                m_hi = _source_out(val[i], s_spd[s] / v_j, s_rate_hi[s] / v_j, bm, bp, sl)
                 if m_hi > peak:
                     peak = m_hi
             else:
@@ -513,14 +519,8 @@ def piece(bm, bp, sl,
             # record the node before the head state changes, then drop the front
             if nn >= node_cap:
                 return 0, nn, cut, delivered, peak, FULL_NODES
-            node_t[nn] = t
             _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, acc)
-            node_m[nn] = acc[0]
-            node_h[nn] = acc[1]
-            node_mb[nn] = acc[2]
-            node_hb[nn] = acc[3]
-            node_head[nn] = val[n]
-            nn += 1
+            nn = _write_node(nn, t, acc, val[n], node_t, node_m, node_h, node_mb, node_hb, node_head)
             n = _remove(pos, kind, sid, val, n, n - 1, True)
             continue
 

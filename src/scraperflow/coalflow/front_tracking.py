@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scraperflow.coalflow import _ft_kernel as _k
-from scraperflow.coalflow.history import LoadHistory, simpson_nodes_and_weights, trapezoid_weights_s
+from scraperflow.coalflow.history import LoadHistory, trapezoid_weights_s
 from scraperflow.coalflow.transport import DEFAULT_ONSET_SEGMENTS, FlightSpill
 from scraperflow.errors import InfeasibleSpeedError, UnsupportedSettingError
 from scraperflow.mechanics import resistance as rz
@@ -190,7 +190,6 @@ class Tracking:
     sub_sources: int = DEFAULT_SUB_SOURCES
     d_omega_max: float = DEFAULT_D_OMEGA
     max_node_dx_m: float = DEFAULT_NODE_DX_M
-    simpson: bool = False
 
 
 def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: int, x_start_m, haulage_speed_m_per_s,
@@ -297,23 +296,8 @@ def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: i
     take = lambda a: np.take_along_axis(a, idx, axis=1)  # noqa: E731
     tau, m_all, h_all, m_b, h_b, head = (take(a) for a in (nt, nm, nh, nmb, nhb, nhead))
     t0 = np.broadcast_to(np.asarray(t0_s, dtype=float), (n,))
-    if tracking.simpson:
-        # the integrals are linear and the head load constant between nodes: the midpoint values are exact
-        mids = [0.5 * (a[:, 1:] + a[:, :-1]) for a in (m_all, h_all, m_b, h_b)]
-        tt, w = simpson_nodes_and_weights(tau + t0[:, None])
-
-        def interleave(a, mid):
-            out = np.empty((n, 2 * a.shape[1] - 1))
-            out[:, 0::2] = a
-            out[:, 1::2] = mid
-            return out
-
-        m_all, h_all, m_b, h_b = (interleave(a, mm) for a, mm in zip((m_all, h_all, m_b, h_b), mids))
-        head = interleave(head, head[:, :-1])  # constant on (t_k, t_k+1): the value recorded after the events at t_k
-        tau = tt - t0[:, None]
-    else:
-        tt = tau + t0[:, None]
-        w = trapezoid_weights_s(tt)
+    tt = tau + t0[:, None]
+    w = trapezoid_weights_s(tt)  # exact for the integrals: linear between nodes
     x_nodes = np.clip(x0[:, None] + direction * vq[:, None] * tau, 0.0, L)
     b_lo, b_hi = rz.bend_section_m(x_nodes, direction=direction, snake_length_m=p.snake_length_m, length_m=L)
     loads = LoadIntegrals(m_all, h_all, m_b, h_b, head, lateral_height_m(p, head))

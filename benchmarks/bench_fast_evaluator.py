@@ -1,17 +1,18 @@
 """Benchmark: the fast evaluator for one speed triple, 100 (one generation) and 20 000 at once.
 
-Goal (foundation issue, P4): ≤ 0.5 s for 20 000 triples on the case-study face, for either
-transport model: constant ratio (:mod:`scraperflow.coalflow.events`, ξ = 1) and flight spill
-(:mod:`scraperflow.coalflow.events_spill`, MODEL §3.5) with the physical default (the DEM
+Goal (foundation issue, P4): ≤ 0.5 s for 20 000 triples on the case-study face. Since 0.3 the
+fast pass is front tracking (MODEL §3.6, :func:`scraperflow.model.evaluate_batch`) for every
+closure: the constant ratio (ξ = 1), flight spill with the physical default (the DEM
 calibration: β = 0.749, M* = 0, δ = 382.8 kg/m on the case study) and with an onset that starts
-at a held load (β = 0.8, M* = 83 kg/m, δ = 100 kg/m, M_e = 133 kg/m; the closure benchmarked before
-0.2).
+at a held load (β = 0.8, M* = 83 kg/m, δ = 100 kg/m). The closed forms it replaced took
+0.2–0.45 s; front tracking takes about 0.3 s (constant ratio) and 1–1.9 s (flight spill): the
+goal is met for the constant ratio and missed by 2–4× for flight spill (the fan of K = 16
+segments makes ~200 nodes a pass against ~90).
 
 Run:  python benchmarks/bench_fast_evaluator.py [--repeat 5]
 
-The evaluator keeps freed heap for reuse during the call (scraperflow.heap.roomy_heap, glibc
-M_TOP_PAD; docs/model.md §3.5): without it a third of the flight-spill time was page faults.
-Flight spill uses chunks of fast.CHUNK (1024) triples ordered by v_j/v_q.
+The first call compiles the kernel (about 7 s on a new machine; cached afterwards) and is
+excluded. Rows are chunked by model.CHUNK (1024) and ordered by v_j/v_q.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import numpy as np
 
 from scraperflow.adapter import cut_params, mech_params
 from scraperflow.coalflow.transport import FlightSpill
-from scraperflow.fast import evaluate_params_batch
+from scraperflow.model import evaluate_params_batch
 from scraperflow.params import TransportModel
 from scraperflow.scenario import case_study
 
@@ -60,6 +61,7 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print("| transport model | triples per call | median wall [s] | best wall [s] | best CPU [s] | per triple [µs] |")
     print("|---|---|---|---|---|---|")
+    evaluate_params_batch(c, p, *v[:2].T)  # compile (or load the cached kernel)
     for name, cut in models.items():
         for n, rep in ((1, 200), (100, 50), (20000, args.repeat)):
             med, best, cpu = _median_time(lambda cut=cut, n=n: evaluate_params_batch(cut, p, *v[:n].T), rep)

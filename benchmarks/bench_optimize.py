@@ -15,7 +15,7 @@ initial uniforms first from the same seeded Generator, so their own normalisatio
 fact identical; the script checks and prints this.
 
 Case: the physical model (default scenario, energy model ``quasi_steady``, needs
-``scraperflow.fast``), N = 100, G = 200; ``--surrogate`` adds the paper surrogate
+``scraperflow.model.evaluate_batch``, front tracking), N = 100, G = 200; ``--surrogate`` adds the paper surrogate
 (``rsm_table11``, h6 only).
 
 Run: ``.venv/bin/python benchmarks/bench_optimize.py [--seeds 5] [--repeat 0] [--surrogate]``

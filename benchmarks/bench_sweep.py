@@ -60,7 +60,7 @@ def _load() -> str:
 
 
 def _probe(_=None) -> float:
-    from scraperflow.fast import evaluate_batch
+    from scraperflow.model import evaluate_batch
     from scraperflow.scenario import case_study
 
     sc = case_study()
@@ -88,7 +88,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=os.cpu_count())
     ap.add_argument("--quick", action="store_true", help="1 000 points and 4 optimisations")
     args = ap.parse_args()
-    from scraperflow.fast import evaluate_batch
+    from scraperflow.model import evaluate_batch
     from scraperflow.optimize.robust import DaskSampleEvaluator, RobustSpec, SerialSampleEvaluator
     from scraperflow.optimize.robust import draw_sample, sample_scenarios
     from scraperflow.scenario import case_study

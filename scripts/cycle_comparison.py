@@ -45,7 +45,7 @@ import numpy as np
 
 from scraperflow.adapter import cut_params, lump_params, mech_params
 from scraperflow.cycle.dynamic import run_cycle
-from scraperflow.cycle.fast import evaluate_schedule
+from scraperflow.cycle.evaluate import evaluate_schedule
 from scraperflow.cycle.fast_builtin import (
     chain_schedule,
     cycle_settings,

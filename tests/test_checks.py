@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from scraperflow.fast import evaluate_batch
+from scraperflow.model import evaluate_batch
 from scraperflow.model import OperatingPoint, run_pass
 from scraperflow.optimize.run import optimize_speeds
 from scraperflow.scenario import case_study, scenario_from_dict

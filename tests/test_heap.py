@@ -62,8 +62,8 @@ def test_nested_blocks_keep_the_outer_setting_until_the_outer_block_ends(monkeyp
 def test_the_optimisation_loops_and_the_fast_evaluator_use_it():
     import inspect
 
-    from scraperflow import fast
+    from scraperflow import model
     from scraperflow.optimize import engines as eng
 
-    assert eng.roomy_heap is engines.roomy_heap and fast.roomy_heap is engines.roomy_heap
-    assert "with roomy_heap()" in inspect.getsource(fast.evaluate_params_batch)
+    assert eng.roomy_heap is engines.roomy_heap and model.roomy_heap is engines.roomy_heap
+    assert "with roomy_heap()" in inspect.getsource(model.evaluate_params_batch)

@@ -9,9 +9,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from scraperflow.errors import ScenarioError
-from scraperflow.fast import evaluate_batch
-from scraperflow.model import OperatingPoint, run_pass
+from scraperflow.errors import ScenarioError, UnsupportedSettingError
+from scraperflow.model import OperatingPoint, evaluate_batch, run_pass
 from scraperflow.scenario import Scenario, case_study, scenario_from_dict
 from scraperflow.scenario_toml import scenario_to_toml
 
@@ -62,6 +61,10 @@ def test_pass_invariants_hold_on_random_scenarios(s, v_q, v_j):
         assert np.all(ps.resistances.s_min_n >= s_pre * (1 - 1e-12))
         for v in ps.resistances.loop_tensions().values():
             assert np.all(v >= s_pre * (1 - 1e-12))
+    if s.coal.loss_coefficient_per_m > 0:  # front tracking is exact only without loss: refused by name
+        with pytest.raises(UnsupportedSettingError, match="coal.loss_coefficient_per_m"):
+            evaluate_batch(s, op.haulage_speed_m_per_s, op.chain_speed_m_per_s, op.drum_speed_r_per_s)
+        return
     b = evaluate_batch(s, op.haulage_speed_m_per_s, op.chain_speed_m_per_s, op.drum_speed_r_per_s)
     assert b.energy_j[0] == pytest.approx(r.energy_j, rel=2e-3)  # V8, loosened for extreme corners of the box
 

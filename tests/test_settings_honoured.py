@@ -29,14 +29,26 @@ def _scenario(**sections):
     return scenario_from_dict(d)
 
 
-@pytest.mark.parametrize("loss,clearance", [(5e-4, True), (5e-4, False), (0.0, True)])
-def test_optimize_reports_energies_that_simulate_reproduces(loss, clearance):
-    s = _scenario(coal={"loss_coefficient_per_m": loss}, numerics={"clearance": clearance})
+@pytest.mark.parametrize("transport", ["constant_ratio", "flight_spill"])
+@pytest.mark.parametrize("clearance", [True, False])
+def test_optimize_reports_energies_that_simulate_reproduces(transport, clearance):
+    d = case_study(transport).model_dump()
+    d["numerics"]["clearance"] = clearance
+    s = scenario_from_dict(d)
     res = optimize_speeds(s, population_size=20, generations=10, seed=1)
     for name, pt in (("A", res.points.a), ("B", res.points.b), ("C", res.points.c)):
         ref = run_pass(s, OperatingPoint.from_input_units(
             pt.haulage_speed_m_per_min, pt.chain_speed_m_per_min, pt.drum_speed_r_per_min))
         assert pt.energy_j == pytest.approx(ref.energy_j, rel=1e-3), name
+
+
+def test_optimize_refuses_loss_by_name():
+    """Front tracking is exact only without loss: the fast optimiser refuses it, naming the key (exit 2 in the CLI)."""
+    from scraperflow.errors import UnsupportedSettingError
+
+    s = _scenario(coal={"loss_coefficient_per_m": 5e-4})
+    with pytest.raises(UnsupportedSettingError, match="coal.loss_coefficient_per_m"):
+        optimize_speeds(s, population_size=8, generations=2, seed=1)
 
 
 def _write(tmp_path, text):

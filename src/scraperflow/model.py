@@ -1,11 +1,15 @@
 """The orchestrator: one shearer pass, coal flow → resistance → power → energy → checks.
 
-:func:`run_pass` wires the models in the order of docs/model.md: the scenario adapter (SI
-parameters), cutting (§2), the dynamic coal flow by finite volumes (§3, the *dynamic provider*
-:func:`~scraperflow.coalflow.dynamic.dynamic_history`), then the single pass assembly
-(:mod:`scraperflow.passmodel`: resistance and tension §4.1–§4.7, power and energy §4.8–§4.9,
-checks §6.4). The fast evaluator (:func:`scraperflow.fast.evaluate_batch`) runs the same
-assembly on the closed-form event solution; the two agree to ≤ 0.1 % (V8).
+A pass is a one-piece path from an empty conveyor, plus the clearance run-out
+(:func:`~scraperflow.coalflow.path.pass_pieces`). Two entry points wire the models in the order
+of docs/model.md: the scenario adapter (SI parameters), cutting (§2), the coal flow (§3) by a
+load provider, then the one pass assembly (:mod:`scraperflow.passmodel`: resistance and tension
+§4.1–§4.7, power and energy §4.8–§4.9, checks §6.4):
+
+* :func:`run_pass`: one operating point on the finite volumes (the reference, every setting,
+  with the series, frames and mass balance);
+* :func:`evaluate_batch`: many operating points at once by front tracking (MODEL §3.6), what
+  ``optimize``, ``rsm``, ``sweep`` and ``optimize --robust`` call. The two agree to ≤ 0.1 % (V8, V22, V25).
 """
 
 from __future__ import annotations
@@ -19,10 +23,17 @@ import numpy as np
 from scraperflow import checks, cutting
 from scraperflow.adapter import cut_params, mech_params
 from scraperflow.coalflow.dynamic import dynamic_pass
+from scraperflow.coalflow.front_tracking import FrontTracking, Tracking
+from scraperflow.coalflow.front_tracking import check_supported as _ft_supported
+from scraperflow.coalflow.history import slowest_coal_speed_m_per_s
+from scraperflow.coalflow.path import pass_pieces
 from scraperflow.coalflow.solver import FlowResult
 from scraperflow.errors import InfeasibleSpeedError
+from scraperflow.heap import roomy_heap
 from scraperflow.mechanics import LoadIntegrals, Resistances
-from scraperflow.passmodel import Constraints, DirectionPass, PassSummary, summarise, warnings_of
+from scraperflow.params import CutParams, MechParams
+from scraperflow.passmodel import (Constraints, DirectionPass, DirectionTotals, PassSummary, summarise,
+                                   warnings_of)
 from scraperflow.scenario import Scenario
 from scraperflow.units import J_PER_KWH, KG_PER_T
 
@@ -241,7 +252,7 @@ def run_pass(scenario: Scenario, speeds: OperatingPoint | None = None, *,
         assembled.append(d)
         passes.append(_series(d, flow, p))
     summary = summarise([d.totals for d in assembled], c, p, np.array([v_q]), np.array([v_j]), np.array([n_d]),
-                        np.array([rate]))
+                        np.array([rate]), np.array([max(ps.flow.peak_load_kg_per_m for ps in passes)]))
 
     def one(a):
         return float(np.asarray(a).reshape(-1)[0])
@@ -255,10 +266,113 @@ def run_pass(scenario: Scenario, speeds: OperatingPoint | None = None, *,
         no_load_energy_j=one(summary.no_load_energy_j), mean_power_w=one(summary.mean_power_w),
         peak_power_w=one(summary.peak_power_w), mean_power_per_drive_w=one(summary.mean_power_w) / p.drive_count,
         peak_power_per_drive_w=one(summary.peak_power_w) / p.drive_count,
-        peak_load_kg_per_m=max(ps.flow.peak_load_kg_per_m for ps in passes),
+        peak_load_kg_per_m=one(summary.peak_load_kg_per_m),
         steady_load_kg_per_m=one(summary.steady_load_kg_per_m), trough_capacity_kg_per_m=p.trough_capacity_kg_per_m,
         max_chain_tension_n=one(summary.max_chain_tension_n), min_safety_factor=one(summary.min_safety_factor),
         drum_capacity_kg_per_s=one(summary.drum_capacity_kg_per_s),
         required_pretension_n=one(summary.required_pretension_n), duration_s=one(summary.duration_s),
         mass_balance_residual_rel=resid, constraints=cons, summary_arrays=summary,
         warnings=tuple(warnings_of(summary, p)))
+
+
+#: The batch result is the pass summary of :mod:`scraperflow.passmodel` (one row per triple).
+BatchResult = PassSummary
+
+#: Triples per front-tracking call: the work arrays are (rows × nodes); rows are ordered by v_j/v_q
+#: so a chunk's rows have similar event counts (benchmarks/bench_fast_evaluator.py).
+CHUNK = 1024
+
+
+def evaluate_batch(scenario: Scenario, haulage_speed_m_per_s, chain_speed_m_per_s, drum_speed_r_per_s, *,
+                   chunk: int | None = None, tracking: Tracking = Tracking()) -> PassSummary:
+    """Evaluate many operating points at once: the pass by front tracking (MODEL §3.6).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    haulage_speed_m_per_s, chain_speed_m_per_s, drum_speed_r_per_s : array_like
+        v_q [m/s], v_j [m/s], n [r/s]; broadcast to a common shape (n,).
+    chunk : int, optional
+        Triples per front-tracking call (default :data:`CHUNK`).
+    tracking : Tracking
+        Breakpoints of φ_K, sub-sources, the node spacing.
+
+    Returns
+    -------
+    PassSummary
+        One row per triple; NaN (and g_cap = 10) where cutting with the chain and the slowest coal
+        speed (ξ v_j, β v_j) does not exceed v_q.
+
+    Raises
+    ------
+    UnsupportedSettingError
+        What front tracking cannot honour, by name: ``coal.loss_coefficient_per_m`` > 0,
+        ``resistance.lateral_height_mode = "plate"``, ``shearer.pulsation``, ``numerics.scheme = "paper_ftfs"``
+        (:func:`check_supported`); :func:`run_pass` honours them.
+    ValueError
+        Non-finite or non-positive speeds.
+    """
+    return evaluate_params_batch(cut_params(scenario), mech_params(scenario), haulage_speed_m_per_s,
+                                 chain_speed_m_per_s, drum_speed_r_per_s, chunk=chunk, tracking=tracking)
+
+
+def check_supported(c: CutParams, p: MechParams) -> None:
+    """Refuse, by name, what the fast pass (front tracking) cannot honour."""
+    _ft_supported(c, p)
+
+
+def evaluate_params_batch(c: CutParams, p: MechParams, haulage_speed_m_per_s, chain_speed_m_per_s,
+                          drum_speed_r_per_s, *, chunk: int | None = None,
+                          tracking: Tracking = Tracking()) -> PassSummary:
+    """:func:`evaluate_batch` on SI parameter sets.
+
+    Notes
+    -----
+    Per direction σ: the pass path (:func:`~scraperflow.coalflow.path.pass_pieces`) of the feasible
+    rows (v_slow − σ v_q > 0) from an empty conveyor through :class:`FrontTracking`, each piece
+    assembled with its own v_j, the pieces' totals chained; then :func:`~scraperflow.passmodel.summarise`.
+    The load integrals are exact at the nodes and linear between them; F_z(t) also carries their
+    products with the snake-bend position, so the trapezoid rule on nodes at most 5 m of shearer
+    travel apart carries W to < 1e-6 (tests/coalflow/test_fast_pass.py).
+    """
+    vq, vj, nd = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float))
+                                       for a in (haulage_speed_m_per_s, chain_speed_m_per_s, drum_speed_r_per_s)))
+    vq, vj, nd = (np.ascontiguousarray(a, dtype=float).ravel() for a in (vq, vj, nd))
+    for name, arr in (("haulage_speed_m_per_s", vq), ("chain_speed_m_per_s", vj), ("drum_speed_r_per_s", nd)):
+        if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+            raise ValueError(f"{name} must be finite and > 0")
+    provider = FrontTracking(c, p, tracking)  # refuses what it cannot honour, by name
+    chunk = CHUNK if chunk is None else int(chunk)
+    if chunk < 1:
+        raise ValueError(f"chunk [-] must be >= 1, got {chunk}")
+    rate = cutting.mean_cutting_rate_kg_per_s(vq, c.web_depth_m, c.mining_height_m, c.density_kg_per_m3,
+                                              c.recovery_rate)
+    v_slow = slowest_coal_speed_m_per_s(c, vj)
+    totals, peaks = [], []
+    with roomy_heap():  # many (rows × nodes) temporaries: keep the freed heap (scraperflow.heap)
+        for sigma in c.directions:
+            tot, peak = _direction_totals(provider, c, sigma, vq, vj, nd, v_slow, chunk)
+            totals.append(tot)
+            peaks.append(peak)
+    return summarise(totals, c, p, vq, vj, nd, rate, np.max(peaks, axis=0))
+
+
+def _direction_totals(provider: FrontTracking, c: CutParams, sigma: int, vq, vj, nd, v_slow, chunk: int):
+    """The pass path of one direction for every feasible row, chunked; NaN rows where v_slow ≤ σ v_q."""
+    idx = np.nonzero(v_slow - sigma * vq > 0)[0]
+    # events scale with v_j/v_q: chunks of similar ratios pad fewer nodes; rows are independent
+    idx = idx[np.argsort(vj[idx] / vq[idx], kind="stable")]
+    parts, where = [], []
+    peak = np.full(vq.size, np.nan)
+    for s0 in range(0, idx.size, chunk):
+        sel = idx[s0:s0 + chunk]
+        state, pieces = provider.empty(sel.size), []
+        peak[sel] = 0.0
+        for pc in pass_pieces(c, sigma, vq[sel], vj[sel], nd[sel]):
+            out = provider.piece(state, pc)
+            state = out.end_state
+            pieces.append(out.assembled.totals)
+            peak[sel] = np.maximum(peak[sel], out.peak_load_kg_per_m)
+        parts.append(DirectionTotals.chain(pieces))
+        where.append(sel)
+    return DirectionTotals.concatenate(parts, where, vq.size), peak

@@ -57,6 +57,15 @@ class DirectionTotals:
             out[f.name] = arr
         return cls(**out)
 
+    @classmethod
+    def chain(cls, parts: list["DirectionTotals"]) -> "DirectionTotals":
+        """Consecutive pieces of one path: energies add, peaks take the largest, the window ends with the last."""
+        return cls(energy_j=sum(p.energy_j for p in parts), no_load_energy_j=sum(p.no_load_energy_j for p in parts),
+                   peak_electrical_power_w=np.max([p.peak_electrical_power_w for p in parts], axis=0),
+                   max_chain_tension_n=np.max([p.max_chain_tension_n for p in parts], axis=0),
+                   max_pretension_shift_n=np.max([p.max_pretension_shift_n for p in parts], axis=0),
+                   end_time_s=parts[-1].end_time_s)
+
 
 @dataclass(frozen=True)
 class DirectionPass:
@@ -141,8 +150,10 @@ class Constraints:
 class PassSummary:
     """Per-candidate results of a pass (float64 arrays of shape (n,)), SI units.
 
-    ``steady_load_kg_per_m`` is the steady load behind the shearer q_σ that the capacity check
-    uses (§6.4), of the scenario's transport model (§3.3c, §3.5). Entries are NaN (and g_cap = 10)
+    ``steady_load_kg_per_m`` is the steady load behind the shearer q_σ that the capacity check of a
+    pass uses (§6.4), of the scenario's transport model (§3.3c, §3.5). ``peak_load_kg_per_m`` is the
+    largest load anywhere at any time of the pass, max over x and t of M (the parked-drum transients at
+    the face ends included), reported beside it (docs/model.md §6.4). Entries are NaN (and g_cap = 10)
     where cutting with the chain and the load behind the shearer grows without bound (ξ v_j ≤ v_q;
     flight spill: β v_j ≤ v_q once the flights spill).
     For ``shearer.direction = "both"`` the energies are the mean of the two directions (one pass
@@ -164,6 +175,7 @@ class PassSummary:
     coal_cut_kg: np.ndarray
     mean_inflow_kg_per_s: np.ndarray
     steady_load_kg_per_m: np.ndarray
+    peak_load_kg_per_m: np.ndarray
     trough_capacity_kg_per_m: np.ndarray
     max_chain_tension_n: np.ndarray
     min_safety_factor: np.ndarray
@@ -194,7 +206,7 @@ def drum_capacity_kg_per_s(c: CutParams, drum_speed_r_per_s):
 
 
 def summarise(directions: list[DirectionTotals], c: CutParams, p: MechParams, haulage_speed_m_per_s,
-              chain_speed_m_per_s, drum_speed_r_per_s, mean_rate_kg_per_s) -> PassSummary:
+              chain_speed_m_per_s, drum_speed_r_per_s, mean_rate_kg_per_s, peak_load_kg_per_m) -> PassSummary:
     """Combine the directions of a pass and build every check (§4.9, §6.4).
 
     Parameters
@@ -204,6 +216,8 @@ def summarise(directions: list[DirectionTotals], c: CutParams, p: MechParams, ha
     c, p : CutParams, MechParams
     haulage_speed_m_per_s, chain_speed_m_per_s, drum_speed_r_per_s, mean_rate_kg_per_s : ndarray, shape (n,)
         v_q [m/s], v_j [m/s], n [r/s], Q̄ [kg/s].
+    peak_load_kg_per_m : ndarray, shape (n,)
+        max over x and t of M over every direction [kg/m] (reported; NaN where the load is unbounded).
 
     Notes
     -----
@@ -220,6 +234,7 @@ def summarise(directions: list[DirectionTotals], c: CutParams, p: MechParams, ha
     s_max = np.max([d.max_chain_tension_n for d in directions], axis=0)
     shift = np.max([d.max_pretension_shift_n for d in directions], axis=0)
     steady = np.max([steady_load_behind_shearer_kg_per_m(c, rate, v_j, v_q, s) for s in c.directions], axis=0)
+    peak_load = np.where(np.isfinite(steady), np.asarray(peak_load_kg_per_m, dtype=float), np.nan)
     t_pass = c.length_m / v_q
     coal = rate * t_pass
     drum_cap = drum_capacity_kg_per_s(c, n_d)
@@ -239,7 +254,7 @@ def summarise(directions: list[DirectionTotals], c: CutParams, p: MechParams, ha
         specific_energy_kwh_per_t=energy / J_PER_KWH / (coal / KG_PER_T),
         no_load_energy_j=no_load, mean_power_w=energy / duration, peak_power_w=p.energy_factor * peak_el,
         peak_electrical_power_w=peak_el, pass_time_s=t_pass, duration_s=duration, coal_cut_kg=coal,
-        mean_inflow_kg_per_s=rate, steady_load_kg_per_m=steady,
+        mean_inflow_kg_per_s=rate, steady_load_kg_per_m=steady, peak_load_kg_per_m=peak_load,
         trough_capacity_kg_per_m=np.full_like(v_q, p.trough_capacity_kg_per_m),
         max_chain_tension_n=s_max, min_safety_factor=checks.chain_safety_factor(s_max, **tension),
         required_pretension_n=p.pretension_n + shift, drum_rate_kg_per_s=np.broadcast_to(drum_rate, v_q.shape),

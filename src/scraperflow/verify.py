@@ -1,11 +1,13 @@
 """Verification case V8 over the settings matrix: fast evaluator against the dynamic model.
 
-The closed-form event solution and the finite volumes feed the same pass assembly; V8
-(docs/model.md §12; the constant-ratio transport, flight spill is V22) requires them to agree to ≤ 0.1 % in energy, peak power and maximum
-chain tension over every combination of the settings that change the coal flow: profile,
-loss, clearance, travel direction and drum spacing. Used by the test
-``tests/validation/test_fast_vs_dynamic_v8.py`` and the benchmark
-``benchmarks/bench_v8_matrix.py``.
+Front tracking (the fast pass, MODEL §3.6) and the finite volumes feed the same pass assembly;
+V8 (docs/model.md §12) requires them to agree to ≤ 0.1 % in energy, peak power and maximum
+chain tension over every combination of the settings that change the coal flow: profile
+(``physical``: the DEM-calibrated flight spill, bed height; ``paper_faithful``: the constant
+ratio ξ = 1, plate height), loss, clearance, travel direction and drum spacing. Cells with loss
+are refused by the fast path by name (front tracking is exact only without loss), and the
+dynamic model honours them. Used by the test ``tests/validation/test_fast_vs_dynamic_v8.py``
+and the benchmark ``benchmarks/bench_v8_matrix.py``.
 """
 
 from __future__ import annotations
@@ -15,8 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scraperflow.fast import evaluate_batch
-from scraperflow.model import OperatingPoint, run_pass
+from scraperflow.model import OperatingPoint, evaluate_batch, run_pass
 from scraperflow.scenario import Scenario, apply_profile, case_study, scenario_from_dict
 
 #: Table 8 of Lu et al. (2025): B, C, A and the original point (v_q [m/min], v_j [m/min], n [r/min]).
@@ -59,15 +60,9 @@ class V8Cell:
 
 def cell_scenario(profile: str, loss_coefficient_per_m: float, clearance: bool, direction: str,
                   drum_spacing_m: float, base: Scenario | None = None) -> Scenario:
-    """The constant-ratio case study (or ``base``) with one cell's settings.
-
-    Notes
-    -----
-    The matrix is that of the constant-ratio transport, whose closed form has loss and the
-    clearance run-out; the flight-spill closed form (the physical default) refuses both by name
-    and is verified against the finite volumes by V22 (tests/validation/test_v22_fast_vs_dynamic_spill.py).
-    """
-    d = apply_profile(base or case_study("constant_ratio"), profile).model_dump()
+    """The case study (or ``base``) with one cell's settings: ``physical`` keeps its flight spill,
+    ``paper_faithful`` sets the constant ratio ξ = 1 with the plate height."""
+    d = apply_profile(base or case_study(), profile).model_dump()
     d["coal"]["loss_coefficient_per_m"] = loss_coefficient_per_m
     d["numerics"]["clearance"] = clearance
     d["shearer"].update(direction=direction, drum_spacing_m=drum_spacing_m)

@@ -150,7 +150,7 @@ def test_model_path_sa_with_replicated_centres(tmp_path):
 
 
 def test_model_path_energy_default_response(tmp_path):
-    pytest.importorskip("scraperflow.fast")
+    pytest.importorskip("scraperflow.model")
     out = tmp_path / "e"
     res = CliRunner().invoke(main, ["rsm", "--transform", "boxcox", "--out", str(out)])
     assert res.exit_code == 0, res.output

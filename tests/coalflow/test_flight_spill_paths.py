@@ -8,12 +8,11 @@ import pytest
 from scraperflow.adapter import cut_params, mech_params
 from scraperflow.coalflow import DrumSource, Grid, shearer_sources, simulate_flow
 from scraperflow.coalflow.dynamic import dynamic_pass
-from scraperflow.coalflow.events import check_supported
 from scraperflow.coalflow.history import pass_end_time_s, slowest_coal_speed_m_per_s, steady_load_behind_shearer_kg_per_m
 from scraperflow.coalflow.solver import step_speed_m_per_s
 from scraperflow.coalflow.transport import FlightSpill
 from scraperflow.errors import InfeasibleSpeedError, UnsupportedSettingError
-from scraperflow.fast import evaluate_batch
+from scraperflow.model import evaluate_batch
 from scraperflow.scenario import case_study, scenario_from_dict
 
 CL = FlightSpill(0.8, 100.0, 100.0)
@@ -81,13 +80,9 @@ def test_ftfs_refused_with_a_nonlinear_closure():
         simulate_flow(Grid.uniform(10.0, 1.0), 1.0, [], 5.0, closure=CL, scheme="paper_ftfs")
 
 
-def test_constant_speed_events_refuse_flight_spill_and_the_fast_path_dispatches():
-    s = _spill_scenario()
-    with pytest.raises(UnsupportedSettingError, match="coal.transport_model") as info:
-        check_supported(cut_params(s))  # the constant-coal-speed events cannot follow the nonlinear flux
-    assert info.value.field == "coal.transport_model" and "events_spill" in str(info.value)
-    # fast.evaluate_batch runs the flight-spill closed form: more energy than ξ = 1 (the surcharge lags)
-    spill = evaluate_batch(s, [0.1], [0.6], [0.6]).energy_j[0]
+def test_the_fast_path_runs_the_scenario_closure():
+    """evaluate_batch runs the flight-spill closure of the scenario: more energy than ξ = 1 (the surcharge lags)."""
+    spill = evaluate_batch(_spill_scenario(), [0.1], [0.6], [0.6]).energy_j[0]
     const = evaluate_batch(_constant_scenario(), [0.1], [0.6], [0.6]).energy_j[0]
     assert spill > 1.02 * const
 

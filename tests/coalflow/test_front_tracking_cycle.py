@@ -27,11 +27,11 @@ from scraperflow.coalflow.front_tracking import FrontLoad, front_piece
 from scraperflow.coalflow.transport import FlightSpill
 from scraperflow.cycle import fast_builtin as fb
 from scraperflow.cycle.dynamic import run_cycle
-from scraperflow.cycle.fast import StageSpeeds, evaluate_stages
+from scraperflow.cycle.evaluate import StageSpeeds, evaluate_stages
 from scraperflow.cycle.setup import load_following_settings
 from scraperflow.cycle.stages import Stage, StageKind
 from scraperflow.errors import UnsupportedSettingError
-from scraperflow.fast import evaluate_batch
+from scraperflow.model import evaluate_batch
 from scraperflow.params import TransportModel
 from scraperflow.scenario import case_study, scenario_from_dict
 
@@ -181,7 +181,7 @@ def test_batch_equals_one_candidate_at_a_time():
 def test_one_stage_cycle_equals_single_pass(direction):
     """A one-stage cycle from empty is the single pass: within the V25 tolerances of the dynamic pass
     (:func:`scraperflow.coalflow.dynamic.dynamic_pass`, Δx = 0.25 m) and within V8's 1e-3 in energy of the
-    single-pass closed form (:func:`scraperflow.fast.evaluate_batch`)."""
+    single pass (:func:`scraperflow.model.evaluate_batch`)."""
     from scraperflow import cutting
     from scraperflow.coalflow.dynamic import dynamic_pass
 

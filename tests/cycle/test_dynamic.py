@@ -11,7 +11,10 @@ from scraperflow.coalflow.grid import Grid
 from scraperflow.coalflow.path import PathPiece, drive_pieces, run_piece
 from scraperflow.coalflow.source import DrumSource
 from scraperflow.coalflow.transport import FlightSpill
-from scraperflow.cycle.dynamic import cycle_pieces, run_cycle
+from scraperflow.coalflow.path import row_path_pieces
+from scraperflow.cycle.dynamic import run_cycle
+from scraperflow.cycle.evaluate import _last_direction, schedule_speeds, stage_pieces
+from scraperflow.cycle.stages import stage_start_times_s
 from scraperflow.cycle.run import simulate_cycle
 from scraperflow.cycle.setup import cycle_schedule, cycle_stages
 from scraperflow.cycle.stages import StageKind
@@ -82,23 +85,39 @@ def test_flight_spill_runs_where_the_solver_takes_a_closure_and_is_refused_by_na
 
 
 # ---------------------------------------------------------------------------- pieces of a cycle
+def _cycle_pieces(st, sc):
+    """The one cutter: stage pieces of constant v_j, then the finite volumes' cut at the web knots."""
+    t_st = stage_start_times_s(st)
+    out = []
+    for k, (stage, sp, sig) in enumerate(zip(st, schedule_speeds(st, sc), _last_direction(st))):
+        for pc in stage_pieces(stage, sp, sig, np.full(1, t_st[k]), 1):
+            out += [(k, q) for q in row_path_pieces(pc, 0)]
+    return out
+
+
 def test_cycle_pieces_split_at_stages_knots_and_schedule():
     s = short()
     st = cycle_stages(s, "bidirectional")
     sc = cycle_schedule(s, st, "load-following")
-    pcs = cycle_pieces(st, sc, cut_params(s))
-    for a, b in zip(pcs[:-1], pcs[1:]):
-        assert b.piece.t0_s == a.piece.t1_s
+    pcs = _cycle_pieces(st, sc)
+    for (_, a), (_, b) in zip(pcs[:-1], pcs[1:]):
+        assert b.t0_s == pytest.approx(a.t1_s, abs=1e-9)
     # the chain speed is constant on each piece: every schedule breakpoint is a piece boundary
-    starts = {round(p.piece.t0_s, 9) for p in pcs} | {round(pcs[-1].piece.t1_s, 9)}
-    assert all(round(x, 9) in starts for x in sc.breakpoints_s)
+    starts = {round(p.t0_s, 6) for _, p in pcs} | {round(pcs[-1][1].t1_s, 6)}
+    assert all(round(x, 6) in starts for x in sc.breakpoints_s)
+    # every web knot the shearer passes is a piece boundary: ω is linear within a piece
+    for k, p in pcs:
+        stage = st[k]
+        if stage.kind is not StageKind.IDLE:
+            lo, hi = sorted((p.x0_m, p.x0_m + p.velocity_m_per_s * p.duration_s))
+            assert not any(lo + 1e-6 < x < hi - 1e-6 for x, _ in stage.web_knots)
     # idle pieces keep σ of the last motion, so the snake bend stays where it was
-    for cp in pcs:
-        stage = st[cp.stage_index]
+    for k, p in pcs:
+        stage = st[k]
         if stage.kind is StageKind.IDLE:
-            prev = [x for x in st[:cp.stage_index] if x.kind is not StageKind.IDLE]
-            assert cp.piece.velocity_m_per_s == 0.0 and cp.piece.web_fraction_start == 0.0
-            assert cp.piece.direction == prev[-1].direction
+            prev = [x for x in st[:k] if x.kind is not StageKind.IDLE]
+            assert p.velocity_m_per_s == 0.0 and p.web_fraction_start == 0.0
+            assert p.direction == prev[-1].direction
 
 
 def test_idle_stage_loads_nothing_and_costs_running_energy():

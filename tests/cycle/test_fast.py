@@ -7,16 +7,17 @@ import pytest
 
 from scraperflow.adapter import cut_params, mech_params
 from scraperflow.coalflow.front_tracking import FrontLoad
-from scraperflow.cycle.fast import StageSpeeds, evaluate_stages
+from scraperflow.cycle.evaluate import StageSpeeds, evaluate_stages
 from scraperflow.cycle.fast_builtin import (
     TypeSpeeds,
     cycle_settings,
     evaluate_cycle_batch,
+    stage_speeds,
     template,
 )
 from scraperflow.cycle.stages import Stage, StageKind
 from scraperflow.errors import UnsupportedSettingError
-from scraperflow.fast import evaluate_batch
+from scraperflow.model import evaluate_batch
 from scraperflow.scenario import case_study, scenario_from_dict
 
 L = 340.0
@@ -46,8 +47,8 @@ FULL = ((0.0, 1.0), (L, 1.0))
 def test_one_stage_cycle_equals_single_pass(direction, spacing):
     """V23 (fast part): a one-stage cycle from empty is the single pass of evaluate_batch.
 
-    Front tracking lays each drum's coal at 2 point sub-sources of its zone, the pass closed form
-    spreads it over the zone: measured ≤ 6e-5 in energy, peak power and tension (constant ratio)."""
+    One path model: the pass is a one-piece path from an empty conveyor on the same provider, so
+    the two agree to round-off (1e-10) in energy, peak power and tension."""
     sc = _scenario(shearer={"direction": direction, "drum_spacing_m": spacing})
     c, p = _cp(sc)
     rng = np.random.default_rng(3)
@@ -58,9 +59,9 @@ def test_one_stage_cycle_equals_single_pass(direction, spacing):
     st = [Stage("cut", StageKind.CUT, a, b, 0.1, 0.5, 0.5, FULL)]
     cyc = evaluate_stages(c, p, st, [_speeds(vq, nd, vj)], warmup=False)
     ref = evaluate_batch(sc, vq, vj, nd)
-    np.testing.assert_allclose(cyc.energy_j, ref.energy_j, rtol=1.5e-4)
-    np.testing.assert_allclose(cyc.peak_electrical_power_w, ref.peak_electrical_power_w, rtol=1.5e-4)
-    np.testing.assert_allclose(cyc.max_chain_tension_n, ref.max_chain_tension_n, rtol=1.5e-4)
+    np.testing.assert_allclose(cyc.energy_j, ref.energy_j, rtol=1e-10)
+    np.testing.assert_allclose(cyc.peak_electrical_power_w, ref.peak_electrical_power_w, rtol=1e-10)
+    np.testing.assert_allclose(cyc.max_chain_tension_n, ref.max_chain_tension_n, rtol=1e-10)
     np.testing.assert_allclose(cyc.coal_cut_kg, ref.coal_cut_kg, rtol=1e-12)
 
 
@@ -187,12 +188,29 @@ def test_builtin_cycles_balance_and_production():
 
 
 @pytest.mark.parametrize("section,key,value", [("coal", "loss_coefficient_per_m", 1e-4),
-                                                ("resistance", "lateral_height_mode", "plate")])
+                                                ("shearer", "pulsation", True)])
 def test_refuses_by_name(section, key, value):
     sc = _scenario(**{section: {key: value}})
     sp = TypeSpeeds.constant(0.1, 40 / 60, 35 / 60, cycle_settings(sc))
     with pytest.raises(UnsupportedSettingError, match=key):
         evaluate_cycle_batch(sc, "bidirectional", sp)
+
+
+def test_plate_height_is_honoured_and_matches_the_finite_volumes():
+    """The paper's plate height (h = h_plate where M > 0) runs on front tracking: it changes the cycle
+    energy by far more than V24's 0.1 %, and the finite-volume provider agrees within it."""
+    from scraperflow.coalflow.dynamic import FiniteVolumes
+
+    sc = _scenario(resistance={"lateral_height_mode": "plate"})
+    bed = _scenario()
+    sp = TypeSpeeds.constant(0.1, 40 / 60, 35 / 60, cycle_settings(sc))
+    plate, stages, roles = evaluate_cycle_batch(sc, "bidirectional", sp)
+    base, _, _ = evaluate_cycle_batch(bed, "bidirectional", sp)
+    assert abs(plate.energy_j[0] / base.energy_j[0] - 1) > 1e-2
+    c, p = cut_params(sc), mech_params(sc)
+    fv = evaluate_stages(c, p, stages, stage_speeds(roles, sp), provider=FiniteVolumes(c, p))
+    assert fv.energy_j[0] == pytest.approx(plate.energy_j[0], rel=1e-3)
+    assert fv.max_chain_tension_n[0] == pytest.approx(plate.max_chain_tension_n[0], rel=1e-3)
 
 
 def test_linear_flight_spill_is_the_constant_ratio():
@@ -218,7 +236,7 @@ def test_linear_flight_spill_is_the_constant_ratio():
 @pytest.mark.parametrize("cycle", ["bidirectional", "unidirectional"])
 def test_breakpoint_schedule_batch_equals_one_candidate_schedule(cycle):
     """The per-candidate chain steps of the batch equal evaluate_schedule on schedule.breakpoint_schedule."""
-    from scraperflow.cycle.fast import evaluate_schedule
+    from scraperflow.cycle.evaluate import evaluate_schedule
     from scraperflow.cycle.fast_builtin import chain_schedule, stages_with_speeds
 
     sc = case_study("constant_ratio")
@@ -259,7 +277,7 @@ def test_breakpoint_schedule_batch_equals_one_candidate_schedule(cycle):
 def test_breakpoint_schedule_fast_against_dynamic_cycle():
     """V24 for the breakpoint schedule: closed form against the finite volumes, one candidate, to 1e-4."""
     from scraperflow.cycle.dynamic import run_cycle
-    from scraperflow.cycle.fast import evaluate_schedule
+    from scraperflow.cycle.evaluate import evaluate_schedule
     from scraperflow.cycle.fast_builtin import chain_schedule, stages_with_speeds
 
     sc = case_study("constant_ratio")

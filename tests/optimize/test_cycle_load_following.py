@@ -17,7 +17,7 @@ from click.testing import CliRunner
 
 from scraperflow.adapter import cut_params, mech_params
 from scraperflow.cli import main
-from scraperflow.cycle.fast import evaluate_schedule
+from scraperflow.cycle.evaluate import evaluate_schedule
 from scraperflow.cycle.fast_builtin import (
     cycle_settings,
     evaluate_cycle_batch,

@@ -9,7 +9,7 @@ from scraperflow.adapter import mech_params
 from scraperflow.optimize.run import optimize_speeds
 from scraperflow.scenario import apply_profile, case_study
 
-fast = pytest.importorskip("scraperflow.fast")
+fast = pytest.importorskip("scraperflow.model")
 
 
 @pytest.fixture(scope="module")

@@ -114,7 +114,7 @@ def test_invalid_inputs_and_bounds():
 
 
 # ------------------------------------------------------------------------------- physical model wiring
-fast = pytest.importorskip("scraperflow.fast")
+fast = pytest.importorskip("scraperflow.model")
 
 
 def test_quasi_steady_source_is_the_fast_evaluator():

@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from scraperflow.fast import evaluate_batch  # noqa: E402
+from scraperflow.model import evaluate_batch  # noqa: E402
 from scraperflow.report.simulate_figures import draw_power_limits  # noqa: E402
 from scraperflow.scenario import case_study  # noqa: E402
 from scraperflow.sweep.figures import _label  # noqa: E402

@@ -174,13 +174,13 @@ def test_evaluate_design_without_fast_module(monkeypatch):
     sc = case_study()
     d = box_behnken_design(factors_from_scenario(sc), 1)
     monkeypatch.setattr(dmod, "_fast_module", lambda: None)
-    with pytest.raises(ScenarioError, match="scraperflow.fast"):
+    with pytest.raises(ScenarioError, match="scraperflow.model"):
         evaluate_design(sc, d, ["energy_j"])
     assert response_names() == ("sa_mm2",)
 
 
 def test_evaluate_design_energy_from_fast_evaluator():
-    fast = pytest.importorskip("scraperflow.fast")
+    fast = pytest.importorskip("scraperflow.model")
     sc = case_study()
     d = box_behnken_design(factors_from_scenario(sc), 1)
     out = evaluate_design(sc, d, ["energy_j", "mean_power_w"])

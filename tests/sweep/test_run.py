@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from scraperflow.fast import evaluate_batch
+from scraperflow.model import evaluate_batch
 from scraperflow.scenario import case_study, scenario_from_dict
 from scraperflow.sweep.run import CHECKPOINT_DIR, evaluate_design, run_sweep
 from scraperflow.sweep.spec import sweep_spec_from_dict

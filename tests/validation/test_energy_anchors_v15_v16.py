@@ -12,7 +12,7 @@ model (docs/model.md, "Verification"), so the whole box is checked against a wid
 import numpy as np
 import pytest
 
-from scraperflow.fast import evaluate_batch
+from scraperflow.model import evaluate_batch
 from scraperflow.model import run_pass
 from scraperflow.scenario import apply_profile, case_study
 

@@ -1,11 +1,11 @@
-"""V22: the fast evaluator with flight spill reproduces the dynamic model's pass energy to ≤ 0.1 % (docs/model.md §3.5, §12).
+"""V22: the fast evaluator (front tracking) with flight spill reproduces the dynamic model's pass energy to ≤ 0.1 % (docs/model.md §3.5, §12).
 
 Reference: the project's dynamic path, :func:`scraperflow.coalflow.dynamic.dynamic_pass` (the
 finite volumes of §3.5: Godunov, Δt = Δx/v_j, C = 1 shift plus spill correction, Δx = 0.25 m),
 on the case study with the §3.5 example closure (β = 0.8, M* = 83 kg/m, δ = 100 kg/m:
 M_e = 133 kg/m). Matrix: σ = ±1 × L_sh ∈ {0, 12} m, each with the Table-8 points of Lu et al.
-(2025) and 20 random box points. The closed form against an independent reference solver is in
-tests/coalflow/test_events_spill.py.
+(2025) and 20 random box points. The fast pass (front tracking) against an independent reference solver is in
+tests/coalflow/test_fast_pass.py.
 """
 
 import dataclasses
@@ -17,7 +17,7 @@ from scraperflow import cutting
 from scraperflow.adapter import cut_params, mech_params
 from scraperflow.coalflow.dynamic import dynamic_pass
 from scraperflow.coalflow.transport import FlightSpill
-from scraperflow.fast import evaluate_params_batch
+from scraperflow.model import evaluate_params_batch
 from scraperflow.params import TransportModel
 from scraperflow.scenario import case_study
 from scraperflow.verify import box_points

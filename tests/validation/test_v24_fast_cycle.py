@@ -2,7 +2,7 @@
 
 The dynamic cycle (``scraperflow.cycle.run.simulate_cycle``: finite volumes at C = 1, stages ×
 schedule pieces, warm-up to the periodic state) and the closed form
-(``scraperflow.cycle.fast.evaluate_schedule``) run the same stages and the same chain-speed
+(``scraperflow.cycle.evaluate.evaluate_schedule``) run the same stages and the same chain-speed
 schedule on the case-study face. Tolerance: W within 0.1 % (V8's), per cycle and per stage;
 measured 1.5e-5 (bidirectional, constant), 2.5e-6 (unidirectional), 3.9e-5 (load-following
 with 1 s ramp pieces, 49 pieces), worst stage 9e-5.
@@ -13,7 +13,7 @@ from __future__ import annotations
 import pytest
 
 from scraperflow.adapter import cut_params, mech_params
-from scraperflow.cycle.fast import evaluate_schedule
+from scraperflow.cycle.evaluate import evaluate_schedule
 from scraperflow.cycle.run import simulate_cycle
 from scraperflow.cycle.setup import cycle_schedule, cycle_stages
 from scraperflow.scenario import case_study

@@ -146,9 +146,15 @@ def _write_node(nn, t, acc, head, node_t, node_m, node_h, node_mb, node_hb, node
 
 
 @njit(cache=True)
-def _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, out):
+def _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, ext_m, out):
     """∫M dx, ∫h² dx, ∫_0^{x_b0} M dx, ∫_0^{x_b0} h² dx [kg, m³] of the piecewise-constant load into
-    out[0:4], and their time derivatives (the regions' widths change at their walls' speeds) into out[4:8]."""
+    out[0:4], and their time derivatives (the regions' widths change at their walls' speeds) into out[4:8].
+
+    h = min(M/(ρ_b b_p), h_cap) (mode "bed"); ``area_m2`` = 0 is the paper's "plate" mode, h = h_cap·1[M > 0].
+    In "plate" mode only the support of the load counts, and the drums load over a zone: every loaded
+    interval [a, b] extends ``ext_m`` (w/(2 n_s), the zone beyond its outermost sub-source) on both sides,
+    clipped at 0 and L, as the coal of a zone source does (for the constant ratio the zone's solution is
+    the point source's convolved with the zone: its support is the point source's widened by w/2)."""
     for q in range(8):
         out[q] = 0.0
     left = 0.0
@@ -160,7 +166,10 @@ def _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, out):
         w = right - left
         dw = v_right - v_left
         mm = val[r]
-        hh = min(mm / area_m2, cap_m)
+        if area_m2 > 0.0:
+            hh = min(mm / area_m2, cap_m)
+        else:
+            hh = cap_m if mm > 0.0 else 0.0
         h2 = hh * hh
         out[0] += w * mm
         out[1] += w * h2
@@ -175,6 +184,39 @@ def _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, out):
             below = False
         left = right
         v_left = v_right
+    if area_m2 > 0.0 or ext_m <= 0.0:
+        return
+    # plate: widen every maximal loaded interval [a, b] by the zone beyond the outermost sub-source
+    c2 = cap_m * cap_m
+    xb = L
+    for r in range(n):
+        if kind[r] == MARKER:
+            xb = pos[r]
+            break
+    r = 0
+    while r <= n:
+        if val[r] > 0.0:
+            a = pos[r - 1] if r > 0 else 0.0
+            va = spd[r - 1] if r > 0 else 0.0
+            q = r
+            while q + 1 <= n and val[q + 1] > 0.0:
+                q += 1
+            b = pos[q] if q < n else L
+            vb = spd[q] if q < n else 0.0
+            lo = min(ext_m, a)
+            hi = min(ext_m, L - b)
+            dlo = va if a < ext_m else 0.0
+            dhi = -vb if L - b < ext_m else 0.0
+            out[1] += c2 * (lo + hi)
+            out[5] += c2 * (dlo + dhi)
+            # the parts below the bend start x_b0 (rates: as the total where a part lies below it, else none)
+            lo_b = max(0.0, min(a, xb) - (a - lo))
+            hi_b = max(0.0, min(b + hi, xb) - b)
+            out[3] += c2 * (lo_b + hi_b)
+            out[7] += c2 * ((dlo if a <= xb else 0.0) + (dhi if b + hi <= xb else 0.0))
+            r = q + 1
+        else:
+            r += 1
 
 
 @njit(cache=True)
@@ -403,7 +445,7 @@ def piece(bm, bp, sl,
                 else:
                     spd[i] = mk_spd
                 ph_l = ph_r
-            _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, acc)
+            _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, 0.5 * zone_width_m / n_sub, acc)
         else:
             # nothing but time has changed since the last node: the integrals move at their rates
             for q in range(4):
@@ -519,7 +561,7 @@ def piece(bm, bp, sl,
             # record the node before the head state changes, then drop the front
             if nn >= node_cap:
                 return 0, nn, cut, delivered, peak, FULL_NODES
-            _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, acc)
+            _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, 0.5 * zone_width_m / n_sub, acc)
             nn = _write_node(nn, t, acc, val[n], node_t, node_m, node_h, node_mb, node_hb, node_head)
             n = _remove(pos, kind, sid, val, n, n - 1, True)
             continue

@@ -11,6 +11,7 @@ the scenario is honoured here (loss, pulsation, clearance, CFL number, scheme).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -184,3 +185,110 @@ def dynamic_pass(c: CutParams, p: MechParams, direction: int, haulage_speed_m_pe
     flow = simulate_flow(grid, v_arg, sources, t_end, closure=closure, cfl=c.cfl, loss_per_m=c.loss_per_m,
                          scheme=c.scheme, frame_interval_s=c.output_interval_s, observer=stream, progress=progress)
     return stream.result(t_end), flow
+
+
+@dataclass(frozen=True)
+class PieceRun:
+    """One finite-volume sub-piece of a row: the path piece, the solver's result and its assembly."""
+
+    piece: object
+    flow: FlowResult
+    assembled: DirectionPass | None
+
+
+class FiniteVolumes:
+    """The reference :class:`~scraperflow.coalflow.path.LoadProvider`: finite volumes, every setting honoured.
+
+    Each row of a :class:`~scraperflow.coalflow.path.Piece` runs on its own, cut where the shearer
+    passes a web knot (ω linear in time within a sub-piece), through
+    :func:`~scraperflow.coalflow.path.run_piece` (loss, pulsation, CFL number, scheme of ``cut``), and
+    every step is assembled as it is solved (the streaming assembly of the dynamic pass, every node kept).
+
+    Parameters
+    ----------
+    cut, mech : CutParams, MechParams
+    observer : callable, optional
+        ``observer(t_s, states)`` on every block of steps, cycle times (e.g. load-map frames).
+    keep_detail : bool
+        Return every sub-piece's solver result and series (:class:`PieceRun`) in the outcome's ``detail``.
+    """
+
+    name = "finite_volumes"
+
+    def __init__(self, cut: CutParams, mech: MechParams, *, observer: Callable | None = None,
+                 keep_detail: bool = False):
+        self.cut, self.mech = cut, mech
+        self.grid = Grid.uniform(cut.length_m, cut.dx_m)
+        self.observer, self.keep_detail = observer, keep_detail
+
+    def empty(self, n: int) -> np.ndarray:
+        return np.zeros((n, self.grid.n_cells))
+
+    def mass_kg(self, state: np.ndarray) -> np.ndarray:
+        return np.asarray(state).sum(axis=1) * self.grid.dx_m
+
+    def profile(self, state: np.ndarray) -> np.ndarray:
+        """M on the cells [kg/m], shape (n, cells)."""
+        return np.asarray(state)
+
+    def piece(self, state: np.ndarray, piece, *, assemble: bool = True):
+        from scraperflow.coalflow.path import PieceOutcome, row_path_pieces, run_piece
+
+        c, p, grid, L = self.cut, self.mech, self.grid, self.cut.length_m
+        n = piece.rows
+        end = np.empty((n, grid.n_cells))
+        cut_kg, out_kg, lost_kg, peak = (np.zeros(n) for _ in range(4))
+        totals, detail = [], []
+        for r in range(n):
+            m = np.asarray(state[r], dtype=float)
+            row_totals = []
+            for pc in row_path_pieces(piece, r):
+                if pc.duration_s <= 0:
+                    continue
+                stream = None
+                if assemble:
+                    def shearer_x(t, pc=pc):
+                        return pc.shearer_position_m(t, L)
+
+                    def bend(t, pc=pc):
+                        return rz.bend_section_m(pc.shearer_position_m(t, L), direction=pc.direction,
+                                                 snake_length_m=p.snake_length_m, length_m=L)
+
+                    stream = _StreamingAssembly(p, grid, pc.direction, pc.chain_speed_m_per_s, shearer_x, bend,
+                                                keep_every=1)
+                obs = self._observer(stream, pc.t0_s)
+                flow = run_piece(pc, c, grid, m, observer=obs, pulsation=c.pulsation)
+                m = np.maximum(flow.final_kg_per_m, 0.0)  # round-off of the deposits can leave -1e-17
+                cut_kg[r] += float(flow.inflow_kg[-1])
+                out_kg[r] += float(flow.delivered_kg[-1])
+                lost_kg[r] += float(flow.lost_kg[-1])
+                peak[r] = max(peak[r], float(flow.peak_load_kg_per_m))
+                d = stream.result(pc.duration_s) if assemble else None
+                if assemble:
+                    row_totals.append(d.totals)
+                if self.keep_detail:
+                    detail.append(PieceRun(pc, flow, d))
+            if not row_totals and assemble:  # a zero-length piece: no energy, no peak
+                z = np.zeros(1)
+                row_totals.append(DirectionTotals(z, z, np.full(1, -np.inf), np.full(1, -np.inf), np.full(1, -np.inf),
+                                                  piece.t0_s[r:r + 1] + piece.duration_s[r:r + 1]))
+            if assemble:
+                totals.append(DirectionTotals.chain(row_totals))
+            end[r] = m
+        assembled = None
+        if assemble:
+            tot = DirectionTotals.concatenate(totals, [np.array([r]) for r in range(n)], n)
+            assembled = DirectionPass(history=None, resistances=None, electrical_power_w=None, power_w=None,
+                                      totals=tot)
+        return PieceOutcome(end, cut_kg, out_kg, lost_kg, peak, assembled, detail if self.keep_detail else None)
+
+    def _observer(self, stream, t0_s: float):
+        if self.observer is None:
+            return stream
+        outer = self.observer
+
+        def obs(t, states):
+            if stream is not None:
+                stream(t, states)
+            outer(np.asarray(t) + t0_s, states)
+        return obs

@@ -25,7 +25,7 @@ the integrals are linear in time between events and the head load constant, so t
 them exactly (two nodes at the time a front leaves the head).
 
 Loss (k_d > 0) is not exact in front tracking (states decay between fronts) and is refused by
-name, as are the plate lateral height, the vane pulsation and the paper's scheme
+name, as are the vane pulsation and the paper's scheme
 (:func:`check_supported`): the finite volumes honour every setting.
 
 The kernel is an event loop compiled with numba (:mod:`scraperflow.coalflow._ft_kernel`); the
@@ -47,6 +47,7 @@ from scraperflow.errors import InfeasibleSpeedError, UnsupportedSettingError
 from scraperflow.mechanics import resistance as rz
 from scraperflow.mechanics.tension import LoadIntegrals, lateral_height_m
 from scraperflow.params import CutParams, LateralHeightMode, MechParams, Scheme, TransportModel
+from scraperflow.passmodel import assemble_direction
 
 #: Point sub-sources per drum over its loading zone (1: the zone's centroid).
 DEFAULT_SUB_SOURCES = 1
@@ -96,9 +97,6 @@ def check_supported(cut: CutParams, p: MechParams) -> None:
         raise UnsupportedSettingError(
             "coal.loss_coefficient_per_m", "front tracking is exact only without loss (states decay between fronts); "
             "use the dynamic model (scraperflow simulate / cycle) or set it to 0")
-    if p.lateral_height_mode is not LateralHeightMode.BED:
-        raise UnsupportedSettingError("resistance.lateral_height_mode",
-                                      "front tracking integrates the bed height h(M); 'plate' needs the dynamic model")
     if cut.pulsation:
         raise UnsupportedSettingError("shearer.pulsation", "front tracking uses the mean cutting rate; the "
                                       "pulsation needs the dynamic model")
@@ -252,7 +250,9 @@ def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: i
     else:
         shares = np.array([1.0])
     bend_offset = 0.0 if direction == -1 else -float(p.snake_length_m)
-    area, cap = p.bulk_density_kg_per_m3 * p.pan_inner_width_m, p.pan_height_m
+    # h = min(M/(ρ_b b_p), h_cap) ("bed"); area 0 tells the kernel the paper's "plate", h = h_cap·1[M > 0]
+    area = p.bulk_density_kg_per_m3 * p.pan_inner_width_m if p.lateral_height_mode is LateralHeightMode.BED else 0.0
+    cap = p.pan_height_m
 
     f_in = state.positions_m.shape[1]
     walls, nodes = _WALLS, _NODES
@@ -304,3 +304,56 @@ def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: i
     hist = LoadHistory(direction=direction, t_s=tt, weights_s=w, shearer_position_m=x_nodes, bend_lo_m=b_lo,
                        bend_hi_m=b_hi, loads=loads, end_time_s=t0 + T)
     return PieceResult(hist, end, cut_kg, delivered, peak)
+
+
+@dataclass(frozen=True)
+class FrontTracking:
+    """The fast :class:`~scraperflow.coalflow.path.LoadProvider`: exact fronts in chain travel, batched over rows.
+
+    Refuses at construction what it cannot honour (:func:`check_supported`); ``closure_override``
+    takes any closure with ``breakpoints()`` (default: the transport model of ``cut``).
+    """
+
+    cut: CutParams
+    mech: MechParams
+    tracking: Tracking = Tracking()
+    closure_override: object | None = None
+    name: str = "front_tracking"
+
+    def __post_init__(self):
+        check_supported(self.cut, self.mech)
+
+    def empty(self, n: int) -> FrontLoad:
+        return FrontLoad.empty(n, self.cut.length_m)
+
+    def mass_kg(self, state: FrontLoad) -> np.ndarray:
+        return _front_load(state).mass_kg()
+
+    def profile(self, state: FrontLoad) -> np.ndarray:
+        """M at the cell centres of the scenario's grid [kg/m], shape (n, cells) (the periodic-state check)."""
+        from scraperflow.coalflow.grid import Grid
+
+        return _front_load(state).on_cells(Grid.uniform(self.cut.length_m, self.cut.dx_m).centres_m)
+
+    def piece(self, state: FrontLoad, piece, *, assemble: bool = True):
+        """:func:`front_piece` on a :class:`~scraperflow.coalflow.path.Piece`, then the pass assembly."""
+        from scraperflow.coalflow.path import PieceOutcome
+
+        c = self.cut
+        state = _front_load(state)
+        per_m = c.web_depth_m * c.mining_height_m * c.density_kg_per_m3 * c.recovery_rate  # Q̄/v_q [kg/m]
+        res = front_piece(c, self.mech, state, direction=piece.direction, x_start_m=piece.x_start_m,
+                          haulage_speed_m_per_s=piece.haulage_speed_m_per_s,
+                          chain_speed_m_per_s=piece.chain_speed_m_per_s, duration_s=piece.duration_s,
+                          rate_per_speed_kg_per_m=per_m, web_knots=() if piece.idle else piece.web_knots,
+                          t0_s=piece.t0_s, with_history=assemble, tracking=self.tracking,
+                          closure_override=self.closure_override)
+        d = assemble_direction(res.history, self.mech, piece.chain_speed_m_per_s) if assemble else None
+        return PieceOutcome(res.end_state, res.cut_kg, res.delivered_kg, np.zeros_like(res.cut_kg),
+                            res.peak_load_kg_per_m, d)
+
+
+def _front_load(state) -> FrontLoad:
+    if not isinstance(state, FrontLoad):
+        raise TypeError(f"front tracking takes its load as a FrontLoad, got {type(state).__name__}")
+    return state

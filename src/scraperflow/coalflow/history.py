@@ -3,9 +3,9 @@
 A :class:`LoadHistory` is what a coal-flow provider hands to the single pass assembly
 (:mod:`scraperflow.passmodel`): the load integrals the resistance needs, the shearer and
 snake-bend positions, at the provider's time nodes, with the quadrature weights that integrate
-a function of time over the pass. Two providers exist: the dynamic finite-volume solver
-(:mod:`scraperflow.coalflow.solver`, one row) and the closed-form event solution
-(:mod:`scraperflow.coalflow.events`, one row per candidate). Rows are candidates, columns
+a function of time over the pass. Two providers exist (:class:`~scraperflow.coalflow.path.LoadProvider`):
+the finite volumes (:mod:`scraperflow.coalflow.dynamic`, one row) and front tracking
+(:mod:`scraperflow.coalflow.front_tracking`, one row per candidate). Rows are candidates, columns
 time nodes; every array has shape (n, K).
 
 This module also holds the two definitions both providers share: the steady load behind the

@@ -23,7 +23,7 @@ from __future__ import annotations
 import inspect
 import math
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -217,3 +217,183 @@ def drive_pieces(pieces: list[PathPiece], c: CutParams, grid: Grid, m0_kg_per_m:
         m = np.maximum(flow.final_kg_per_m, 0.0)  # round-off of the deposits can leave -1e-17
         flows.append(flow)
     return m, flows
+
+
+# ---- the one path model: pieces for n candidates, and the providers that solve them -------------------
+
+
+@dataclass(frozen=True)
+class Piece:
+    """One piece of a shearer path for n candidates: constant speeds, ω(x_s) from knots.
+
+    A pass is one piece from an empty conveyor (plus the clearance run-out, :func:`pass_pieces`);
+    a cycle is its stages' pieces with the load carried over (:mod:`scraperflow.cycle.evaluate`);
+    a drive log is the pieces of the logged path. Every provider (:class:`LoadProvider`) takes it.
+
+    Attributes
+    ----------
+    direction : int
+        σ = ±1, common to the rows: drum order and snake bend (the last direction of travel when idle).
+    x_start_m, haulage_speed_m_per_s, chain_speed_m_per_s, duration_s, t0_s : ndarray, shape (n,)
+        Shearer position at the start [m], v_q ≥ 0 [m/s] (0 in every row: idle), v_j > 0 [m/s],
+        duration [s] and start time [s] (the time origin of the piece's history).
+    web_knots : tuple of (x [m], ω [-])
+        ω(x_s), linear between knots and constant beyond them (geometry, common to the rows);
+        empty: the drums load nothing.
+    drum_speed_r_per_s : ndarray, shape (n,)
+        n [r/s] (the vane pulsation of the finite volumes; NaN when unknown).
+    """
+
+    direction: int
+    x_start_m: np.ndarray
+    haulage_speed_m_per_s: np.ndarray
+    chain_speed_m_per_s: np.ndarray
+    duration_s: np.ndarray
+    t0_s: np.ndarray
+    web_knots: tuple = ()
+    drum_speed_r_per_s: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, direction: int, x_start_m, haulage_speed_m_per_s, chain_speed_m_per_s, duration_s, t0_s=0.0,
+           web_knots=(), drum_speed_r_per_s=None) -> "Piece":
+        """Broadcast scalars and arrays to a common row count (float64, contiguous)."""
+        cols = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float)) for a in (
+            x_start_m, haulage_speed_m_per_s, chain_speed_m_per_s, duration_s, t0_s,
+            np.nan if drum_speed_r_per_s is None else drum_speed_r_per_s)))
+        x0, vq, vj, d, t0, nd = (np.ascontiguousarray(a, dtype=float).ravel() for a in cols)
+        return cls(int(direction), x0, vq, vj, d, t0, tuple(web_knots), nd)
+
+    @property
+    def rows(self) -> int:
+        return int(self.chain_speed_m_per_s.size)
+
+    @property
+    def idle(self) -> bool:
+        """No row moves the shearer."""
+        return not bool(np.any(self.haulage_speed_m_per_s > 0))
+
+    def take(self, rows) -> "Piece":
+        """The piece for a subset of the rows."""
+        return Piece(self.direction, self.x_start_m[rows], self.haulage_speed_m_per_s[rows],
+                     self.chain_speed_m_per_s[rows], self.duration_s[rows], self.t0_s[rows], self.web_knots,
+                     None if self.drum_speed_r_per_s is None else self.drum_speed_r_per_s[rows])
+
+    def web_fraction(self, shearer_position_m):
+        """ω(x_s) [-] from the knots (0 without knots)."""
+        if not self.web_knots:
+            return np.zeros_like(np.asarray(shearer_position_m, dtype=float))
+        k = sorted(self.web_knots)
+        return np.interp(shearer_position_m, [a for a, _ in k], [b for _, b in k])
+
+
+@dataclass(frozen=True)
+class PieceOutcome:
+    """What a provider returns for one piece and n candidates (SI; arrays of shape (n,)).
+
+    Attributes
+    ----------
+    end_state : object
+        The load at the end, in the provider's own representation (the start of the next piece).
+    cut_kg, delivered_kg, lost_kg : ndarray
+        Loaded by the drums, delivered at the head, lost on the way (k_d) during the piece [kg].
+    peak_load_kg_per_m : ndarray
+        max over x and t of M during the piece, the start load included [kg/m].
+    assembled : DirectionPass or None
+        The pass assembly of the piece (resistance, tension, power, energy; its ``totals``), or
+        None when only the coal flow was asked for.
+    detail : object, optional
+        Provider-specific detail (the finite volumes: the solver results and series of each sub-piece).
+    """
+
+    end_state: object
+    cut_kg: np.ndarray
+    delivered_kg: np.ndarray
+    lost_kg: np.ndarray
+    peak_load_kg_per_m: np.ndarray
+    assembled: object | None
+    detail: object | None = None
+
+
+@runtime_checkable
+class LoadProvider(Protocol):
+    """Solves the coal flow of a :class:`Piece` and hands it to the one pass assembly.
+
+    Two implementations: the finite volumes, the reference that honours every setting
+    (:class:`scraperflow.coalflow.dynamic.FiniteVolumes`), and front tracking, the fast one
+    (:class:`scraperflow.coalflow.front_tracking.FrontTracking`). Both take the transport closure
+    of the same ``CutParams``.
+    """
+
+    name: str
+
+    def empty(self, n: int) -> object:
+        """An empty conveyor for n candidates."""
+
+    def mass_kg(self, state) -> np.ndarray:
+        """∫M dx of each row [kg]."""
+
+    def piece(self, state, piece: Piece, *, assemble: bool = True) -> PieceOutcome:
+        """Solve one piece from ``state``."""
+
+    def profile(self, state) -> np.ndarray:
+        """M at the cell centres of the scenario's grid [kg/m], shape (n, cells)."""
+
+
+def pass_pieces(c: CutParams, direction: int, haulage_speed_m_per_s, chain_speed_m_per_s,
+                drum_speed_r_per_s=None) -> list[Piece]:
+    """A shearer pass as a path: one piece from the face end, plus the clearance run-out.
+
+    Notes
+    -----
+    x_s(t) = x_s0 + σ v_q t, x_s0 = 0 (σ = +1) or L (σ = −1), ω = 1 over the face, T_pass = L/v_q
+    (§4.9). With ``numerics.clearance`` the chain runs on with the shearer parked at the end and
+    nothing loaded until the slowest coal, laid at most L from the head, has left: (L + 2Δx)/v_slow
+    (:func:`~scraperflow.coalflow.history.pass_end_time_s`; the margin of two cells is the finite
+    volumes' loading kernel, and adds only no-load energy).
+    """
+    from scraperflow.coalflow.history import slowest_coal_speed_m_per_s
+
+    L = float(c.length_m)
+    vq = np.asarray(haulage_speed_m_per_s, dtype=float)
+    vj = np.asarray(chain_speed_m_per_s, dtype=float)
+    t_pass = L / vq
+    x0 = 0.0 if direction == 1 else L
+    out = [Piece.of(direction, x0, vq, vj, t_pass, 0.0, ((0.0, 1.0), (L, 1.0)), drum_speed_r_per_s)]
+    if c.clearance:
+        dx = Grid.uniform(L, c.dx_m).dx_m
+        run_out = (L + 2.0 * dx) / slowest_coal_speed_m_per_s(c, vj)
+        out.append(Piece.of(direction, L - x0, 0.0 * vq, vj, run_out, t_pass, (), drum_speed_r_per_s))
+    return out
+
+
+#: Cut times closer than this are merged [s].
+_MERGE_S = 1e-9
+
+
+def row_path_pieces(piece: Piece, row: int) -> list[PathPiece]:
+    """One row of a :class:`Piece` as :class:`PathPiece` s with ω linear in time (cut where the shearer
+    passes a web knot), what the finite volumes take."""
+    t0 = float(piece.t0_s[row])
+    d = float(piece.duration_s[row])
+    vq = float(piece.haulage_speed_m_per_s[row])
+    x0 = float(piece.x_start_m[row])
+    vj = float(piece.chain_speed_m_per_s[row])
+    nd = math.nan if piece.drum_speed_r_per_s is None else float(piece.drum_speed_r_per_s[row])
+    u = piece.direction * vq
+    cuts = {0.0, d}
+    if vq > 0:
+        x1 = x0 + u * d
+        lo, hi = sorted((x0, x1))
+        cuts |= {abs(x - x0) / vq for x, _ in piece.web_knots if lo < x < hi}
+    times = sorted(cuts)
+    merged = [times[0]]
+    for x in times[1:]:
+        if x - merged[-1] > _MERGE_S:
+            merged.append(x)
+    merged[-1] = d
+    out = []
+    for a, b in zip(merged[:-1], merged[1:]):
+        xa, xb = x0 + u * a, x0 + u * b
+        wa, wb = (0.0, 0.0) if vq == 0 else (float(w) for w in piece.web_fraction(np.array([xa, xb])))
+        out.append(PathPiece(t0 + a, t0 + b, xa, u, vj, piece.direction, wa, wb, nd))
+    return out

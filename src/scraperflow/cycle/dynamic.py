@@ -1,103 +1,28 @@
-"""A cut cycle on the dynamic model: stages × schedule → path pieces → finite volumes → assembly (§14).
+"""A cut cycle on the finite volumes with its series: the reference run of ``scraperflow cycle`` (§14).
 
-The stages (:mod:`scraperflow.cycle.stages`) and the chain-speed schedule
-(:mod:`scraperflow.cycle.schedule`) are cut into :class:`~scraperflow.coalflow.path.PathPiece` s at
-every stage boundary, every ω knot and every schedule breakpoint, so that within a piece the
-shearer velocity, the chain speed and the drum speed are constant and ω is linear in time. The
-shared path driver runs the finite volumes piece by piece with the load carried over, and every
-piece goes through the one pass assembly (:func:`~scraperflow.passmodel.assemble_direction`, via
-the dynamic provider's streaming observer) with its own v_j: resistance, tension, power, energy,
-no-load energy, peaks. Idle pieces keep the shearer still and load nothing while the chain runs;
-the snake bend follows the shearer with its last direction of travel. The checks of §6.4 are
-built per stage from the same :mod:`scraperflow.checks` functions the pass uses.
+The cycle is evaluated by the one cycle evaluator (:func:`scraperflow.cycle.evaluate.evaluate_stages`)
+with the reference provider, the finite volumes (:class:`scraperflow.coalflow.dynamic.FiniteVolumes`:
+every setting honoured: loss, pulsation, CFL number, scheme), and the one periodic loop. This module
+only collects what a single candidate's run shows on top of the totals: the time series at every
+solver step end (pieces concatenated), the load map every ``frame_interval_s``, and the per-stage
+results as scalars (:class:`StageResult`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from scraperflow import checks, cutting
-from scraperflow.coalflow.dynamic import _StreamingAssembly
-from scraperflow.coalflow.grid import Grid
-from scraperflow.coalflow.path import PathPiece, run_piece
+from scraperflow.coalflow.dynamic import FiniteVolumes
+from scraperflow.cycle.evaluate import CycleSummary, evaluate_stages, schedule_speeds
 from scraperflow.cycle.schedule import ChainSchedule
-from scraperflow.cycle.stages import Stage, StageKind, stage_start_times_s
-from scraperflow.mechanics import resistance as rz
+from scraperflow.cycle.stages import Stage, stage_start_times_s
 from scraperflow.params import CutParams, MechParams
-from scraperflow.passmodel import Constraints, drum_capacity_kg_per_s
+from scraperflow.passmodel import Constraints
 from scraperflow.units import J_PER_KWH, KG_PER_T
-
-#: Breakpoints closer than this are merged [s].
-_MERGE_S = 1e-9
-
-
-@dataclass(frozen=True)
-class CyclePiece:
-    """A path piece of a cycle and the stage it belongs to."""
-
-    stage_index: int
-    piece: PathPiece
-
-
-def cycle_pieces(stages: list[Stage], schedule: ChainSchedule, c: CutParams) -> list[CyclePiece]:
-    """Cut a cycle into pieces of constant velocities with ω linear in time.
-
-    Parameters
-    ----------
-    stages : list of Stage
-    schedule : ChainSchedule
-        Must span [0, T_cycle].
-    c : CutParams
-
-    Returns
-    -------
-    list of CyclePiece
-
-    Notes
-    -----
-    Breakpoints: stage starts, the times the shearer passes a web knot, schedule breakpoints
-    (merged within 1e-9 s). Idle pieces take σ of the last moving stage (of the first moving stage
-    before any motion), so the snake bend stays behind the shearer as it was.
-    """
-    t_st = stage_start_times_s(stages)
-    T = float(t_st[-1])
-    sb = schedule.breakpoints_s
-    if abs(sb[0]) > 1e-6 or abs(sb[-1] - T) > 1e-6 * max(T, 1.0):
-        raise ValueError(f"schedule spans [{sb[0]:g}, {sb[-1]:g}] s, the cycle [0, {T:g}] s")
-    moving = [s.direction for s in stages if s.kind is not StageKind.IDLE]
-    sigma = moving[0] if moving else -1
-    out: list[CyclePiece] = []
-    for k, s in enumerate(stages):
-        t0, t1 = float(t_st[k]), float(t_st[k + 1])
-        if t1 - t0 <= 0:
-            continue
-        cuts = {t0, t1, *(float(x) for x in sb if t0 < x < t1)}
-        if s.kind is not StageKind.IDLE:
-            sigma = s.direction
-            lo, hi = sorted((s.start_m, s.end_m))
-            for x, _ in s.web_knots:
-                if lo < x < hi:
-                    cuts.add(t0 + abs(x - s.start_m) / s.haulage_speed_m_per_s)
-        times = sorted(cuts)
-        merged = [times[0]]
-        for x in times[1:]:
-            if x - merged[-1] > _MERGE_S:
-                merged.append(x)
-        merged[-1] = t1
-        u = s.direction * s.haulage_speed_m_per_s if s.kind is not StageKind.IDLE else 0.0
-        for a, b in zip(merged[:-1], merged[1:]):
-            xa = s.start_m + u * (a - t0)
-            xb = s.start_m + u * (b - t0)
-            if s.kind is StageKind.IDLE:
-                wa = wb = 0.0
-            else:
-                wa, wb = (float(w) for w in s.web_fraction(np.array([xa, xb])))
-            v_j = float(schedule.speed_at(0.5 * (a + b)))
-            out.append(CyclePiece(k, PathPiece(a, b, xa, u, v_j, sigma, wa, wb, s.drum_speed_r_per_s)))
-    return out
 
 
 @dataclass(frozen=True)
@@ -202,7 +127,26 @@ class CycleSeries:
 
 @dataclass(frozen=True)
 class CycleRun:
-    """One cycle run by :func:`run_cycle`."""
+    """One cycle run by :func:`run_cycle` (the measured cycle).
+
+    Attributes
+    ----------
+    stages : tuple of StageResult
+    series : CycleSeries or None
+        None when run without assembly.
+    initial_kg_per_m, final_kg_per_m : ndarray
+        M on the cells at the start and the end of the measured cycle [kg/m].
+    pieces, steps : int
+        Finite-volume sub-pieces and solver steps of the measured cycle.
+    warmup_cycles : int
+        Cycles run before the measured one.
+    periodic_residual_rel : float
+        max |M_end − M_start| / max M_start of the measured cycle (NaN without warm-up).
+    runtime_s, warmup_runtime_s : float
+        Wall time of the measured cycle and of everything before it [s].
+    summary : CycleSummary
+        The evaluator's totals (one row).
+    """
 
     stages: tuple[StageResult, ...]
     series: CycleSeries | None
@@ -210,44 +154,73 @@ class CycleRun:
     final_kg_per_m: np.ndarray
     pieces: int
     steps: int
+    warmup_cycles: int
+    periodic_residual_rel: float
+    runtime_s: float
+    warmup_runtime_s: float
+    summary: CycleSummary
 
 
-class _Frames:
-    """Observer: the load every ``interval`` of cycle time (the first state of the cycle included)."""
+class _Collector:
+    """Sees every piece of one measured run: the series at every solver step end and the load-map frames."""
 
-    def __init__(self, interval_s: float):
-        self.interval = interval_s
-        self.next = 0.0
-        self.t: list[float] = []
-        self.m: list[np.ndarray] = []
-        self.t0 = 0.0
+    def __init__(self, start_state, interval_s: float, assemble: bool):
+        self.initial = np.asarray(start_state)[0].copy()
+        self.interval, self.assemble = interval_s, assemble
+        self.cols: dict[str, list[np.ndarray]] = {f.name: [] for f in fields(CycleSeries)
+                                                  if not f.name.startswith("frames") and f.name != "x_m"}
+        self.frames_t: list[float] = []
+        self.frames_m: list[np.ndarray] = []
+        self.next_frame = 0.0
+        self.cum_in = self.cum_out = 0.0
+        self.pieces = self.steps = 0
+        self.final = self.initial
+        self.t_started = time.perf_counter()
 
-    def __call__(self, t_local, states):
-        tg = np.asarray(t_local) + self.t0
-        for k in range(tg.size):
-            if tg[k] >= self.next - 1e-9:
-                self.t.append(float(tg[k]))
-                self.m.append(states[k].copy())
-                self.next = (math.floor(tg[k] / self.interval + 1e-9) + 1) * self.interval
+    def frame(self, t_s, states) -> None:
+        """The load every ``interval`` of cycle time (the first state of the cycle included)."""
+        for k in range(np.size(t_s)):
+            t = float(np.asarray(t_s)[k])
+            if t >= self.next_frame - 1e-9:
+                self.frames_t.append(t)
+                self.frames_m.append(states[k].copy())
+                self.next_frame = (math.floor(t / self.interval + 1e-9) + 1) * self.interval
 
-
-def _steady_and_drum(stage: Stage, piece: PathPiece, c: CutParams):
-    """Steady load behind the shearer and the larger drum's rate for a piece [kg/m], [kg/s]."""
-    if stage.kind is StageKind.IDLE or piece.velocity_m_per_s == 0.0:
-        return 0.0, 0.0
-    w = max(piece.web_fraction_start, piece.web_fraction_end)
-    if w <= 0:
-        return 0.0, 0.0
-    rate = w * float(cutting.mean_cutting_rate_kg_per_s(abs(piece.velocity_m_per_s), c.web_depth_m, c.mining_height_m,
-                                                        c.density_kg_per_m3, c.recovery_rate))
-    q = float(c.closure.steady_load(rate, piece.chain_speed_m_per_s, abs(piece.velocity_m_per_s), piece.direction))
-    return q, rate * max(c.front_share, 1.0 - c.front_share)
+    def __call__(self, k: int, piece, outcome) -> None:
+        self.final = np.asarray(outcome.end_state)[0].copy()
+        for run in outcome.detail:
+            pc, flow, d = run.piece, run.flow, run.assembled
+            self.pieces += 1
+            self.steps += flow.t_s.size - 1
+            if self.assemble:
+                tl = d.history.t_s[0]
+                n = tl.size
+                c = self.cols
+                c["t_s"].append(tl + pc.t0_s)
+                c["stage_index"].append(np.full(n, k))
+                c["shearer_position_m"].append(d.history.shearer_position_m[0])
+                c["chain_speed_m_per_s"].append(np.full(n, pc.chain_speed_m_per_s))
+                c["haulage_velocity_m_per_s"].append(np.full(n, pc.velocity_m_per_s))
+                c["web_fraction"].append(pc.web_fraction_at(tl))
+                c["mass_on_conveyor_kg"].append(flow.mass_on_conveyor_kg)
+                c["delivered_flow_kg_per_s"].append(flow.outflow_kg_per_s)
+                c["inflow_cum_kg"].append(self.cum_in + flow.inflow_kg)
+                c["delivered_cum_kg"].append(self.cum_out + flow.delivered_kg)
+                c["electrical_power_w"].append(d.electrical_power_w[0])
+                c["power_w"].append(d.power_w[0])
+                c["s_max_n"].append(np.asarray(d.resistances.s_max_n)[0])
+                c["pretension_shift_n"].append(np.broadcast_to(np.asarray(d.resistances.pretension_shift_n),
+                                                               (1, n))[0])
+                c["total_resistance_n"].append(np.asarray(d.resistances.total_n)[0])
+            self.cum_in += float(flow.inflow_kg[-1])
+            self.cum_out += float(flow.delivered_kg[-1])
 
 
 def run_cycle(stages: list[Stage], schedule: ChainSchedule, c: CutParams, p: MechParams,
-              m0_kg_per_m: np.ndarray | None = None, *, assemble: bool = True,
-              frame_interval_s: float | None = None, progress=None) -> CycleRun:
-    """Run one cycle on the dynamic model from the load ``m0_kg_per_m``.
+              m0_kg_per_m: np.ndarray | None = None, *, assemble: bool = True, warmup: bool = False,
+              periodic_tol: float = 1e-9, max_warmups: int = 5, frame_interval_s: float | None = None,
+              progress=None) -> CycleRun:
+    """Run one cycle on the finite volumes (one candidate), with its series.
 
     Parameters
     ----------
@@ -255,129 +228,81 @@ def run_cycle(stages: list[Stage], schedule: ChainSchedule, c: CutParams, p: Mec
     schedule : ChainSchedule
     c, p : CutParams, MechParams
     m0_kg_per_m : ndarray, optional
-        M(x) at the cycle start [kg/m] (default: empty).
+        M(x) at the cycle start [kg/m] (default: empty); without ``warmup``.
     assemble : bool
-        Build power, energy and checks (False: the coal flow only, e.g. for a warm-up cycle).
+        Build power, energy, checks and the series (False: the coal flow only).
+    warmup : bool
+        Measure the cycle in its periodic state (the evaluator's one periodic loop: a warm-up from
+        empty, then repeated while max |M_end − M_start|/max M_start > ``periodic_tol``, at most
+        ``max_warmups`` cycles before the measured one).
     frame_interval_s : float, optional
         Load-map sampling interval (default ``c.output_interval_s``).
     progress : callable, optional
-        Called with the completed fraction of the cycle time.
+        Called with the completed fraction of the measured cycle's time.
 
     Returns
     -------
     CycleRun
     """
-    L = c.length_m
-    grid = Grid.uniform(L, c.dx_m)
-    pcs = cycle_pieces(stages, schedule, c)
+    if warmup and m0_kg_per_m is not None:
+        raise ValueError("a cycle with warm-up starts from empty; pass m0_kg_per_m only without warmup")
     T = float(stage_start_times_s(stages)[-1])
-    m = np.zeros(grid.n_cells) if m0_kg_per_m is None else np.asarray(m0_kg_per_m, dtype=float).copy()
-    m_init = m.copy()
-    frames = _Frames(frame_interval_s or c.output_interval_s) if assemble else None
-    acc = {k: dict(cut=0.0, out=0.0, lost=0.0, e=0.0, e0=0.0, pk=-np.inf, smax=-np.inf, shift=-np.inf, load=0.0,
-                   steady=0.0, vmin=np.inf, vmax=-np.inf, drum=0.0, start=None, end=None)
-           for k in range(len(stages))}
-    cols: dict[str, list[np.ndarray]] = {n: [] for n in CycleSeries.__dataclass_fields__
-                                          if not n.startswith("frames") and n != "x_m"}
-    cum_in = cum_out = 0.0
-    steps = 0
-    for cp in pcs:
-        pc, k = cp.piece, cp.stage_index
-        a = acc[k]
-        if a["start"] is None:
-            a["start"] = float(m.sum() * grid.dx_m)
-        stream = None
-        obs = None
-        if assemble:
-            def shearer_x(t, pc=pc):
-                return pc.shearer_position_m(t, L)
+    interval = frame_interval_s or c.output_interval_s
+    runs: list[_Collector] = []
+    t_begin = time.perf_counter()
 
-            def bend(t, pc=pc):
-                return rz.bend_section_m(pc.shearer_position_m(t, L), direction=pc.direction,
-                                         snake_length_m=p.snake_length_m, length_m=L)
+    def frames(t_s, states):
+        if runs:
+            runs[-1].frame(t_s, states)
 
-            stream = _StreamingAssembly(p, grid, pc.direction, pc.chain_speed_m_per_s, shearer_x, bend, keep_every=1)
-            frames.t0 = pc.t0_s
+    fv = FiniteVolumes(c, p, observer=frames if assemble else None, keep_detail=True)
 
-            def obs(t, states, stream=stream):
-                stream(t, states)
-                frames(t, states)
-        flow = run_piece(pc, c, grid, m, observer=obs, pulsation=c.pulsation)
-        m = np.maximum(flow.final_kg_per_m, 0.0)
-        steps += flow.t_s.size - 1
-        a["cut"] += float(flow.inflow_kg[-1])
-        a["out"] += float(flow.delivered_kg[-1])
-        a["lost"] += float(flow.lost_kg[-1])
-        a["load"] = max(a["load"], float(flow.peak_load_kg_per_m))
-        q, drum = _steady_and_drum(stages[k], pc, c)
-        a["steady"] = max(a["steady"], q)
-        a["drum"] = max(a["drum"], drum)
-        a["vmin"] = min(a["vmin"], pc.chain_speed_m_per_s)
-        a["vmax"] = max(a["vmax"], pc.chain_speed_m_per_s)
-        a["end"] = float(flow.mass_on_conveyor_kg[-1])
-        if assemble:
-            d = stream.result(pc.duration_s)
-            a["e"] += stream.energy
-            a["e0"] += stream.no_load
-            a["pk"] = max(a["pk"], stream.peak)
-            a["smax"] = max(a["smax"], stream.s_max)
-            a["shift"] = max(a["shift"], stream.shift)
-            tl = d.history.t_s[0]
-            n = tl.size
-            cols["t_s"].append(tl + pc.t0_s)
-            cols["stage_index"].append(np.full(n, k))
-            cols["shearer_position_m"].append(d.history.shearer_position_m[0])
-            cols["chain_speed_m_per_s"].append(np.full(n, pc.chain_speed_m_per_s))
-            cols["haulage_velocity_m_per_s"].append(np.full(n, pc.velocity_m_per_s))
-            cols["web_fraction"].append(pc.web_fraction_at(tl))
-            cols["mass_on_conveyor_kg"].append(flow.mass_on_conveyor_kg)
-            cols["delivered_flow_kg_per_s"].append(flow.outflow_kg_per_s)
-            cols["inflow_cum_kg"].append(cum_in + flow.inflow_kg)
-            cols["delivered_cum_kg"].append(cum_out + flow.delivered_kg)
-            cols["electrical_power_w"].append(d.electrical_power_w[0])
-            cols["power_w"].append(d.power_w[0])
-            cols["s_max_n"].append(np.asarray(d.resistances.s_max_n)[0])
-            cols["pretension_shift_n"].append(np.broadcast_to(np.asarray(d.resistances.pretension_shift_n), (1, n))[0])
-            cols["total_resistance_n"].append(np.asarray(d.resistances.total_n)[0])
-        cum_in += float(flow.inflow_kg[-1])
-        cum_out += float(flow.delivered_kg[-1])
-        if progress is not None:
-            progress(min(1.0, pc.t1_s / T))
-    t_st = stage_start_times_s(stages)
-    tension = dict(chain_count=p.chain_count, load_share_factor=p.chain_load_share_factor,
-                   breaking_load_n=p.chain_breaking_load_n)
-    results = []
-    prev_end = float(m_init.sum() * grid.dx_m)
-    for k, s in enumerate(stages):
-        a = acc[k]
-        if a["start"] is None:  # a stage of zero duration: the load passes through unchanged
-            a["start"] = a["end"] = prev_end
-            a["vmin"] = a["vmax"] = s.chain_speed_m_per_s
-        prev_end = a["end"]
-        drum_cap = float(drum_capacity_kg_per_s(c, s.drum_speed_r_per_s))
-        cons = Constraints(
-            # the peak load over the stage (carried coal included), as the fast cycle: one definition of g_cap
-            g_cap=float(checks.g_capacity(a["load"], p.trough_capacity_kg_per_m)),
-            g_pow=float(checks.g_power(a["pk"], spare_power_coefficient=p.spare_power_coefficient,
-                                       drive_count=p.drive_count, drive_rated_power_w=p.drive_rated_power_w))
-            if assemble else math.nan,
-            g_ten=float(checks.g_tension(a["smax"], safety_factor_min=p.chain_safety_factor_min, **tension))
-            if assemble else math.nan,
-            g_drum=float(checks.g_drum(a["drum"], 1.0, drum_cap)))
-        results.append(StageResult(
-            index=k, stage=s, t0_s=float(t_st[k]), t1_s=float(t_st[k + 1]), coal_cut_kg=a["cut"],
-            delivered_kg=a["out"], lost_kg=a["lost"], stored_start_kg=a["start"], stored_end_kg=a["end"],
-            energy_j=a["e"], no_load_energy_j=a["e0"], peak_electrical_power_w=a["pk"] if assemble else math.nan,
-            max_chain_tension_n=a["smax"] if assemble else math.nan,
-            max_pretension_shift_n=a["shift"] if assemble else math.nan, peak_load_kg_per_m=a["load"],
-            steady_load_kg_per_m=a["steady"], chain_speed_min_m_per_s=a["vmin"], chain_speed_max_m_per_s=a["vmax"],
-            max_drum_rate_kg_per_s=a["drum"], drum_capacity_kg_per_s=drum_cap, constraints=cons))
+    def on_run(start_state):
+        runs.append(_Collector(start_state, interval, assemble))
+        col = runs[-1]
+
+        def see(k, piece, outcome):
+            col(k, piece, outcome)
+            if progress is not None:
+                progress(min(1.0, float(piece.t0_s[0] + piece.duration_s[0]) / T))
+        return see
+
+    initial = None if m0_kg_per_m is None else np.asarray(m0_kg_per_m, dtype=float)[None, :].copy()
+    summary = evaluate_stages(c, p, stages, schedule_speeds(stages, schedule), provider=fv, warmup=warmup,
+                              initial=initial, periodic_tol=periodic_tol, max_warmups=max_warmups,
+                              assemble=assemble, on_run=on_run)
+    col = runs[-1]
+    runtime = time.perf_counter() - col.t_started
     series = None
     if assemble:
-        if not frames.t or frames.t[-1] < T - 1e-9:
-            frames.t.append(T)
-            frames.m.append(m.copy())
-        series = CycleSeries(**{n: np.concatenate(v) for n, v in cols.items()},
-                             frames_t_s=np.array(frames.t), frames_kg_per_m=np.array(frames.m), x_m=grid.centres_m)
-    return CycleRun(stages=tuple(results), series=series, initial_kg_per_m=m_init, final_kg_per_m=m,
-                    pieces=len(pcs), steps=steps)
+        if not col.frames_t or col.frames_t[-1] < T - 1e-9:
+            col.frames_t.append(T)
+            col.frames_m.append(col.final.copy())
+        series = CycleSeries(**{n: np.concatenate(v) for n, v in col.cols.items()},
+                             frames_t_s=np.array(col.frames_t), frames_kg_per_m=np.array(col.frames_m),
+                             x_m=fv.grid.centres_m)
+    t_st = stage_start_times_s(stages)
+    results = tuple(_stage_result(k, s, summary.stages[k], float(t_st[k]), float(t_st[k + 1]))
+                    for k, s in enumerate(stages))
+    resid = float(summary.periodic_residual_rel[0])
+    return CycleRun(stages=results, series=series, initial_kg_per_m=col.initial, final_kg_per_m=col.final,
+                    pieces=col.pieces, steps=col.steps, warmup_cycles=int(summary.warmup_cycles[0]),
+                    periodic_residual_rel=resid, runtime_s=runtime,
+                    warmup_runtime_s=time.perf_counter() - t_begin - runtime, summary=summary)
+
+
+def _stage_result(k: int, stage: Stage, t, t0_s: float, t1_s: float) -> StageResult:
+    """Row 0 of the evaluator's stage totals as scalars."""
+    def one(a):
+        return float(np.asarray(a).reshape(-1)[0])
+
+    return StageResult(
+        index=k, stage=stage, t0_s=t0_s, t1_s=t1_s, coal_cut_kg=one(t.coal_cut_kg), delivered_kg=one(t.delivered_kg),
+        lost_kg=one(t.lost_kg), stored_start_kg=one(t.stored_start_kg), stored_end_kg=one(t.stored_end_kg),
+        energy_j=one(t.energy_j), no_load_energy_j=one(t.no_load_energy_j),
+        peak_electrical_power_w=one(t.peak_electrical_power_w), max_chain_tension_n=one(t.max_chain_tension_n),
+        max_pretension_shift_n=one(t.max_pretension_shift_n), peak_load_kg_per_m=one(t.peak_load_kg_per_m),
+        steady_load_kg_per_m=one(t.steady_load_kg_per_m), chain_speed_min_m_per_s=one(t.chain_speed_min_m_per_s),
+        chain_speed_max_m_per_s=one(t.chain_speed_max_m_per_s), max_drum_rate_kg_per_s=one(t.max_drum_rate_kg_per_s),
+        drum_capacity_kg_per_s=one(t.drum_capacity_kg_per_s),
+        constraints=Constraints(*(one(getattr(t.constraints, g)) for g in Constraints.names())))

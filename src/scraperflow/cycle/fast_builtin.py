@@ -20,7 +20,7 @@ cutting speed, no new web), ``cleanup`` (the unidirectional return run) and ``id
   per-type chain speeds are then unused (:func:`load_following_steps`).
 
 :func:`evaluate_cycle_batch` evaluates n candidates (arrays of these speeds) with
-:func:`scraperflow.cycle.fast.evaluate_stages`.
+:func:`scraperflow.cycle.evaluate.evaluate_stages`.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scraperflow.adapter import cut_params, mech_params
-from scraperflow.cycle.fast import CycleSummary, StageSpeeds, evaluate_stages
+from scraperflow.cycle.evaluate import CycleSummary, StageSpeeds, evaluate_stages
 from scraperflow.cycle.stages import CycleName, Stage, StageKind, StageRole, builtin_cycle
 
 #: Machine limit of the haulage speed (T5) [m/s]: the cleanup speed is capped here.
@@ -247,14 +247,14 @@ def load_following_steps(stages: list[Stage], roles: list[str], speeds: TypeSpee
     list of (ndarray, ndarray), shape (n, P_k) each
         For stage k, the pieces of each candidate's schedule inside the stage in order (durations
         summing to the stage duration), padded to a common P_k with zero-length pieces at the
-        candidate's last speed of the stage (:attr:`scraperflow.cycle.fast.StageSpeeds.chain_steps`).
+        candidate's last speed of the stage (:attr:`scraperflow.cycle.evaluate.StageSpeeds.chain_steps`).
 
     Notes
     -----
     The schedule of candidate i is :func:`scraperflow.cycle.schedule.load_following_schedules` on
     :func:`stages_with_speeds` (per-candidate Python, ≈ 3 ms for the bidirectional cycle); the pieces
     are cut at the stage boundaries by :meth:`~scraperflow.cycle.schedule.ChainSchedule.steps_within`,
-    as :func:`scraperflow.cycle.fast.evaluate_schedule` cuts them, so the batch equals the
+    as :func:`scraperflow.cycle.evaluate.evaluate_schedule` cuts them, so the batch equals the
     one-candidate evaluation.
     """
     from scraperflow.cycle.schedule import load_following_schedules
@@ -285,7 +285,7 @@ def concatenate(parts: list[CycleSummary]) -> CycleSummary:
     """Join the summaries of consecutive candidate chunks."""
     from dataclasses import fields, replace
 
-    from scraperflow.cycle.fast import StageTotals
+    from scraperflow.cycle.evaluate import StageTotals
     from scraperflow.passmodel import Constraints
 
     def cat_cons(cs):
@@ -332,7 +332,7 @@ def stages_with_speeds(stages: list[Stage], roles: list[str], speeds: TypeSpeeds
 def chain_schedule(stages: list[Stage], roles: list[str], speeds: TypeSpeeds, chain_acceleration_m_per_s2: float,
                    i: int = 0):
     """The chain-speed schedule of candidate ``i`` over the cycle (for the dynamic cycle and
-    :func:`scraperflow.cycle.fast.evaluate_schedule`): per stage, or with the cut stages'
+    :func:`scraperflow.cycle.evaluate.evaluate_schedule`): per stage, or with the cut stages'
     breakpoints (:func:`scraperflow.cycle.schedule.breakpoint_schedule`).
 
     ``stages`` are those of :func:`stages_with_speeds` for the same candidate.
@@ -354,7 +354,7 @@ def chain_schedule(stages: list[Stage], roles: list[str], speeds: TypeSpeeds, ch
 
 def load_following_chain_schedule(stages: list[Stage], speeds: TypeSpeeds, c, base, i: int = 0):
     """The load-following schedule of candidate ``i`` (for the dynamic cycle and
-    :func:`scraperflow.cycle.fast.evaluate_schedule`): ``stages`` from :func:`stages_with_speeds`,
+    :func:`scraperflow.cycle.evaluate.evaluate_schedule`): ``stages`` from :func:`stages_with_speeds`,
     ``base`` the scenario's :class:`~scraperflow.cycle.schedule.LoadFollowing`."""
     from scraperflow.cycle.schedule import load_following_schedule
 

@@ -1,19 +1,17 @@
 """One cut cycle of a scenario on the dynamic model, in its periodic state (docs/model.md §14).
 
 :func:`simulate_cycle` builds the stages and the chain-speed schedule from the scenario
-(:mod:`scraperflow.cycle.setup`), and runs them with :func:`~scraperflow.cycle.dynamic.run_cycle`.
-A running face never starts empty: by default a warm-up cycle runs from an empty conveyor
-(coal flow only), and the measured cycle starts from the load it leaves. The measured cycle's
-final load is compared with its initial load; if they differ by more than ``periodic_tol``
-(relative to the largest load) the measured cycle is repeated from its own final load, and
-the number of warm-up cycles is reported. ``from_empty=True`` measures a cycle from an empty
-conveyor instead.
+(:mod:`scraperflow.cycle.setup`), and runs them with :func:`~scraperflow.cycle.dynamic.run_cycle`:
+the one cycle evaluator on the finite volumes. A running face never starts empty: by default a
+warm-up cycle runs from an empty conveyor (coal flow only), and the measured cycle starts from
+the load it leaves; while its final load differs from its initial load by more than
+``periodic_tol`` (relative to the largest load) it is repeated from its own final load (the
+evaluator's one periodic loop, the same as ``optimize --cycle``), and the number of warm-up
+cycles is reported. ``from_empty=True`` measures a cycle from an empty conveyor instead.
 """
 
 from __future__ import annotations
 
-import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -259,32 +257,9 @@ def simulate_cycle(scenario, cycle: CycleKind | str | None = None, schedule: Sch
     stages = cycle_stages(scenario, kind, schedule)
     sched = cycle_schedule(scenario, stages, schedule)
     c, p = cut_params(scenario), mech_params(scenario)
-    n_runs = 1 if from_empty else 2
-
-    def sub(i):
-        return None if progress is None else (lambda f: progress(min(1.0, (i + f) / n_runs)))
-
-    t_w = time.perf_counter()
-    m0 = None
-    warm = 0
-    if not from_empty:
-        m0 = run_cycle(stages, sched, c, p, None, assemble=False, progress=sub(0)).final_kg_per_m
-        warm = 1
-    t_w = time.perf_counter() - t_w
-    while True:
-        t0 = time.perf_counter()
-        run: CycleRun = run_cycle(stages, sched, c, p, m0, progress=sub(n_runs - 1))
-        runtime = time.perf_counter() - t0
-        if from_empty:
-            resid = math.nan
-            break
-        scale = max(float(np.max(run.initial_kg_per_m)), 1e-300)
-        resid = float(np.max(np.abs(run.final_kg_per_m - run.initial_kg_per_m))) / scale
-        if resid <= periodic_tol or warm >= max_warmups:
-            break
-        t_w += runtime
-        m0 = run.final_kg_per_m
-        warm += 1
+    run: CycleRun = run_cycle(stages, sched, c, p, warmup=not from_empty, periodic_tol=periodic_tol,
+                              max_warmups=max_warmups, progress=progress)
+    warm, resid, runtime, t_w = run.warmup_cycles, run.periodic_residual_rel, run.runtime_s, run.warmup_runtime_s
     return CycleResult(scenario=scenario, kind=kind, schedule=sched, stages=run.stages, series=run.series,
                        from_empty=from_empty, warmup_cycles=warm, periodic_residual_rel=resid,
                        initial_kg_per_m=run.initial_kg_per_m, final_kg_per_m=run.final_kg_per_m, pieces=run.pieces,

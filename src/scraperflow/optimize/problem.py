@@ -9,7 +9,7 @@ The energy (and physical-constraint) source is a plain function chosen by
 ``scenario.optimization.energy_model`` from :data:`ENERGY_SOURCES`:
 
 * ``"rsm_table11"``: the paper's response surface (:mod:`scraperflow.optimize.surrogate`);
-* ``"quasi_steady"``: the fast evaluator ``scraperflow.fast.evaluate_batch`` (default);
+* ``"quasi_steady"``: the fast evaluator ``scraperflow.model.evaluate_batch`` (default);
 * ``"dynamic"``: the finite-volume model ``scraperflow.model.run_pass`` (slow).
 
 The response surface has no physical constraints; when some are active they are taken
@@ -24,7 +24,7 @@ from typing import Callable
 import numpy as np
 from pymoo.core.problem import Problem
 
-from scraperflow.adapter import cut_params, lump_params
+from scraperflow.adapter import cut_params, lump_params, mech_params
 from scraperflow.cutting import mean_cutting_rate_kg_per_s
 from scraperflow.errors import InputError, ScenarioError
 from scraperflow.lump import TABLE10_POLE_M, lump_area_m2
@@ -82,7 +82,7 @@ def _summary_outputs(summary, needed: tuple[str, ...]) -> ModelOutputs:
 
 
 def _fast_outputs(scenario, v_q, v_j, n, needed: tuple[str, ...]) -> ModelOutputs:
-    from scraperflow.fast import evaluate_batch
+    from scraperflow.model import evaluate_batch
 
     return _summary_outputs(evaluate_batch(scenario, v_q, v_j, n), needed)
 
@@ -203,10 +203,10 @@ def check_problem(scenario) -> None:
         raise InputError(f"optimization.energy_model: unknown model {energy_model!r}")
     uses_closed_form = energy_model is EnergyModel.QUASI_STEADY or (
         energy_model is EnergyModel.RSM_TABLE11 and any(n.startswith("g_") for n in constraint_names(scenario)))
-    if uses_closed_form:  # refuse, by name, what the closed-form evaluator cannot honour
-        from scraperflow.fast import check_supported  # dispatches on the transport model
+    if uses_closed_form:  # refuse, by name, what the fast evaluator (front tracking) cannot honour
+        from scraperflow.model import check_supported
 
-        check_supported(cut_params(scenario))
+        check_supported(cut_params(scenario), mech_params(scenario))
     lo, hi = variable_bounds(scenario)
     _check_goals_reachable(scenario, hi[0])
     # the slowest coal moves at ξ v_j (constant ratio) or β v_j (flight spill, above the flights)

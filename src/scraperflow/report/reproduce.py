@@ -106,7 +106,7 @@ def _anova_part_table(key: str, printed: list[dict], table, ss_col: str, unit: s
 
 
 def _tables_10_to_12(scenario) -> tuple[Part, Part, dict]:
-    from scraperflow.fast import evaluate_batch
+    from scraperflow.model import evaluate_batch
     from scraperflow.lump import lump_area_table10_m2
 
     t10 = read_paper("table10_bbd.csv")
@@ -180,7 +180,7 @@ def surrogate_scenario(profile: str = "physical"):
 
 
 def _table8(scenario) -> tuple[Part, dict, object]:
-    from scraperflow.fast import evaluate_batch
+    from scraperflow.model import evaluate_batch
     from scraperflow.lump import lump_area_table10_m2
     from scraperflow.optimize.run import optimize_speeds
     from scraperflow.optimize.surrogate import rsm_table11_energy_j
@@ -367,7 +367,7 @@ NOT_REPRODUCED = [
 
 def build_reproduction() -> Reproduction:
     """Run what is needed (a few seconds) and assemble the comparison."""
-    from scraperflow.fast import evaluate_batch
+    from scraperflow.model import evaluate_batch
     from scraperflow.scenario import case_study
 
     scenario = case_study()

@@ -186,7 +186,7 @@ def evaluate_points(scenario, labels: list[str], speeds_m_per_min_r_per_min, *, 
     """
     import numpy as np
 
-    from scraperflow.fast import evaluate_batch
+    from scraperflow.model import evaluate_batch
 
     v = np.asarray(speeds_m_per_min_r_per_min, dtype=float).reshape(-1, 3)
     b = evaluate_batch(scenario, v[:, 0] / 60.0, v[:, 1] / 60.0, v[:, 2] / 60.0)

@@ -47,7 +47,7 @@ SPEED_FACTOR_META: dict[str, tuple[str, str]] = {
 MIN_FACTORS, MAX_FACTORS = 2, 6
 
 #: Response computed by :mod:`scraperflow.lump` (the other model responses come from
-#: :func:`scraperflow.fast.evaluate_batch`).
+#: :func:`scraperflow.model.evaluate_batch`).
 LUMP_RESPONSE = "sa_mm2"
 
 #: Suffixes of the BatchResult fields that echo the input speeds (not responses).
@@ -527,12 +527,7 @@ def box_behnken_design(factors: Sequence[Factor], center_points: int = 1) -> Des
 # responses from the model
 # --------------------------------------------------------------------------------------------
 def _fast_module():
-    try:
-        return importlib.import_module("scraperflow.fast")
-    except ModuleNotFoundError as err:
-        if err.name != "scraperflow.fast":
-            raise
-        return None
+    return importlib.import_module("scraperflow.model")
 
 
 def response_names() -> tuple[str, ...]:
@@ -542,7 +537,7 @@ def response_names() -> tuple[str, ...]:
     -------
     tuple of str
         ``"sa_mm2"`` (lump-coal area [mm²]) and the fields of
-        :class:`scraperflow.fast.BatchResult` (``energy_j`` [J], ``mean_power_w`` [W], …)
+        :class:`scraperflow.model.BatchResult` (``energy_j`` [J], ``mean_power_w`` [W], …)
         when the fast evaluator is installed.
     """
     fast = _fast_module()
@@ -576,7 +571,7 @@ def evaluate_design(scenario, design: Design, responses: Sequence[str]) -> dict[
     Raises
     ------
     ScenarioError
-        Unknown response name, or a model response while :mod:`scraperflow.fast` is absent.
+        Unknown response name, or a model response while :func:`scraperflow.model.evaluate_batch` is absent.
     InfeasibleSpeedError
         A response is not finite at some run.
 
@@ -611,7 +606,7 @@ def evaluate_design(scenario, design: Design, responses: Sequence[str]) -> dict[
             if fast is None:
                 raise ScenarioError(
                     "--response",
-                    f"response {name!r} needs the fast evaluator scraperflow.fast, which is not "
+                    f"response {name!r} needs the fast evaluator scraperflow.model.evaluate_batch, which is not "
                     f"installed; use --response {LUMP_RESPONSE} or --runs FILE",
                 )
             valid = _batch_responses(fast)

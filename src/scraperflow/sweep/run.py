@@ -5,7 +5,7 @@ base scenario, the input values, the run settings): a task that Dask re-runs aft
 worker returns the same rows, and rows are keyed by the point id of
 :mod:`scraperflow.sweep.design`, so no point is lost or counted twice. Within a batch, points
 that differ only in the speeds share one call of the vectorised evaluator
-(:func:`scraperflow.fast.evaluate_batch`); points with different scenarios are evaluated one
+(:func:`scraperflow.model.evaluate_batch`); points with different scenarios are evaluated one
 scenario at a time (about 1.4 ms each, against 20 µs per extra speed triple).
 
 The driver writes each finished batch to ``<out>/.sweep-checkpoint/`` (atomically) as it
@@ -108,7 +108,7 @@ def _scenario_for(base: dict, keys: tuple[str, ...], row: np.ndarray):
 
 
 def _evaluate_pass(scenario, speeds: np.ndarray, outputs: tuple[str, ...]) -> dict[str, np.ndarray]:
-    from scraperflow.fast import evaluate_batch
+    from scraperflow.model import evaluate_batch
 
     summary = evaluate_batch(scenario, speeds[:, 0] / 60.0, speeds[:, 1] / 60.0, speeds[:, 2] / 60.0)
     out = {}
@@ -313,7 +313,7 @@ def n_workers_of(client) -> int:
 
 def _warm(optimize: bool) -> bool:
     """Import the model on a worker once, before the first task (all workers at the same time)."""
-    import scraperflow.fast  # noqa: F401
+    import scraperflow.model  # noqa: F401
 
     if optimize:
         import scraperflow.optimize.run  # noqa: F401

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from scraperflow.calibrate.run import CalibrationResult  # noqa: E402
+from scraperflow.calibrate.result import CalibrationResult  # noqa: E402
 from scraperflow.io import OutputDir, write_csv, write_json, write_text  # noqa: E402
 from scraperflow.scenario_toml import scenario_to_toml  # noqa: E402
 

@@ -15,7 +15,7 @@ import pandas as pd
 from scraperflow.adapter import cut_params, mech_params
 from scraperflow.calibrate import fit as F
 from scraperflow.calibrate.drive import PathPiece, drive_path, pieces_from_samples
-from scraperflow.calibrate.run import transport_parameter
+from scraperflow.calibrate.transport import transport_parameter
 from scraperflow.errors import UnsupportedSettingError
 from scraperflow.scenario import Scenario
 

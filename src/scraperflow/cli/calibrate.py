@@ -114,7 +114,7 @@ def calibrate(log_file, scenario_file, out_dir, seed, n_boot, gap_limit_s, fit_u
     t_out = time.perf_counter() - t0
     _report(result, log, out_dir, names, {"read": t_read, **result.timings_s, "outputs": t_out})
     if result.self_check is not None and not result.self_check.passed:
-        from scraperflow.calibrate.run import SelfCheckError
+        from scraperflow.calibrate.result import SelfCheckError
 
         raise SelfCheckError(f"calibrate: {result.self_check.describe()}: the calibrated scenario does not reproduce "
                              "the fit, so calibrated_scenario.toml was not written (this is a bug; the other outputs "

@@ -10,6 +10,10 @@ Two faces, each logged over one pass at constant speeds, so f1 ∫M dx and κ �
 For each: calibrate on the log, then simulate held-out passes of the same face at other operating
 points with the truth, the prior and the calibrated scenario (the finite volumes along a one-pass
 path, :func:`scraperflow.calibrate.run.path_power_w`) and print the energy errors against the truth.
+"reachable" is the truth with its component along the direction the log does not determine put back
+at the prior's (:meth:`scraperflow.calibrate.fit.PriorProjection.nearest`): what a noise-free log of
+the same pass would calibrate to. Where the prior beats the calibrated scenario, "reachable" shows
+whether any calibration from this log could have done better.
 
 Run: ``.venv/bin/python scripts/calibration_collinear.py [--quick]``.
 """
@@ -80,15 +84,33 @@ def study(name, truth, prior, held_out, tmp, *, dt_s, spikes, seed=19):
     print(f"   own pass: calibrated scenario {100 * (own.scenario_kwh / own.measured_kwh - 1):+.2f} % of the measured")
     prior_own = log_energy_kwh(prior, r, log)
     print(f"   own pass: prior                {100 * (prior_own / own.measured_kwh - 1):+.2f} % of the measured")
+    # what any calibration from this log can reach: the truth with its component along the undetermined direction
+    # replaced by the prior's (PriorProjection.nearest), i.e. the calibration of a noise-free log
+    best = None
+    if r.projection is not None:
+        f, f1, kappa = r.projection.nearest(th)
+        best = with_resistance(truth, f, f1, kappa / f1)
+        print(f"   reachable from this log (noise-free): f {f:.4f}, f1 {f1:.4f}, λ {kappa / f1:.4f}")
     rows = []
     for vq, vj in [sp, *held_out]:
         e_true = one_pass_energy_kwh(truth, vq, vj)
         e_prior = one_pass_energy_kwh(prior, vq, vj)
         e_cal = one_pass_energy_kwh(cal, vq, vj)
-        rows.append((vq, vj, e_true, 100 * (e_prior / e_true - 1), 100 * (e_cal / e_true - 1)))
+        e_best = one_pass_energy_kwh(best, vq, vj) if best is not None else float("nan")
+        rows.append((vq, vj, e_true, 100 * (e_prior / e_true - 1), 100 * (e_cal / e_true - 1),
+                     100 * (e_best / e_true - 1)))
+        worse = abs(rows[-1][4]) > abs(rows[-1][3])
         print(f"   pass at {vq:4.1f} m/min, {vj:4.0f} m/min chain: truth {e_true:7.2f} kWh; prior "
-              f"{rows[-1][3]:+6.2f} %, calibrated {rows[-1][4]:+6.2f} %")
+              f"{rows[-1][3]:+6.2f} %, calibrated {rows[-1][4]:+6.2f} %, reachable {rows[-1][5]:+6.2f} %"
+              + ("  (calibrated further off than the prior)" if worse else ""))
     return r, rows
+
+
+def with_resistance(scenario, f: float, f1: float, lam: float):
+    data = scenario.model_dump()
+    data["resistance"].update(chain_pan_friction=float(f), coal_pan_friction=float(f1),
+                              lateral_pressure_coefficient=float(lam))
+    return scenario_from_dict(data)
 
 
 def log_energy_kwh(scenario, r, log) -> float:
@@ -108,13 +130,16 @@ def main():
     dx = 0.45 if a.quick else None
     truth_a = face(250.0, (4.5, 60.0, 30.0), {"chain_pan_friction": 0.40, "coal_pan_friction": 0.38}, dx)
     prior_a = face(250.0, (4.5, 60.0, 30.0), None, dx)
-    study("A", truth_a, prior_a, [(3.0, 40.0), (6.0, 50.0), (8.0, 70.0)], a.tmp, dt_s=0.5, spikes=10)
+    study("A", truth_a, prior_a, [(3.0, 40.0), (6.0, 50.0), (7.0, 50.0), (8.0, 70.0), (5.0, 30.0)], a.tmp, dt_s=0.5,
+          spikes=10)
     truth_a2 = face(250.0, (4.5, 60.0, 30.0), {"chain_pan_friction": 0.40, "coal_pan_friction": 0.38,
                                                "lateral_pressure_coefficient": 0.5}, dx)
-    study("A'", truth_a2, prior_a, [(3.0, 40.0), (6.0, 50.0), (8.0, 70.0)], a.tmp, dt_s=0.5, spikes=10)
+    study("A'", truth_a2, prior_a, [(3.0, 40.0), (6.0, 50.0), (7.0, 50.0), (8.0, 70.0), (5.0, 30.0)], a.tmp,
+          dt_s=0.5, spikes=10)
     truth_b = face(340.0, (6.0, 40.0, 35.0), {"coal_pan_friction": 0.55}, dx)
     prior_b = face(340.0, (6.0, 40.0, 35.0), None, dx)
-    study("B", truth_b, prior_b, [(4.0, 40.0), (8.0, 50.0), (5.0, 30.0)], a.tmp, dt_s=1.0, spikes=10)
+    study("B", truth_b, prior_b, [(4.0, 40.0), (8.0, 50.0), (5.0, 30.0), (3.0, 40.0), (8.0, 70.0)], a.tmp, dt_s=1.0,
+          spikes=10)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ def test_coverage_study_small_form():
     assert s["self_check_all_passed"] and s["own_energy_max_abs"] < 0.01
     assert s["parameters"]["f"]["identified"] == 4 and s["parameters"]["f"]["identified_within_3pct"] == 1.0
     one_pass = [r for r in rows if r["passes"] == 1]
-    assert all(r["parameters"]["f1"]["status"] == "combined" and r["parameters"]["lambda"]["status"] == "prior"
+    assert all(r["parameters"]["f1"]["status"] == "combined" and r["parameters"]["lambda"]["status"] == "combined"
                for r in one_pass)
     assert all(r["parameters"]["f1"]["status"] == "identified" for r in rows if r["passes"] == 4)
     assert s["parameters"]["f1"]["identified_within_3pct"] == 1.0

@@ -269,6 +269,6 @@ def test_noisy_position_gets_a_tolerance_above_the_noise(tmp_path, scenario):
     f1 = r.parameter("f1")
     if f1.status == "identified":
         assert f1.ci_low <= truth["f1"] <= f1.ci_high
-    else:  # λ held at its prior (κ not determined by this 3-pass log): f1 carries the combination
-        assert f1.status == "combined" and r.parameter("lambda").status == "prior"
+    else:  # κ not determined by this 3-pass log: f1 and λ moved from the prior only along the combination it fixes
+        assert f1.status == "combined" and r.parameter("lambda").status == "combined"
         assert f1.value == pytest.approx(truth["f1"], rel=0.02)

@@ -1,10 +1,13 @@
 """Write what you fit (MODEL §15, issue 19): one-pass logs with collinear f1 and κ.
 
 At one operating point (and on a trough filled to the lateral-height cap) f1 ∫M dx and κ ∫h² dx
-are collinear: the log fixes their combination, not each. The calibration holds λ at its prior and
-refits f1 (labelled *combined*), so the calibrated scenario reproduces the log's energy, and on
-held-out passes of the same face it is never further from the truth than the prior. The self-check
-runs the written scenario along the log's path; writing the prior f1 beside a fitted f fails it.
+are collinear: the log fixes their combination, not each. The calibration moves the prior only
+along the directions the log determines (nearest point to the prior in prior-scaled coordinates,
+:func:`~scraperflow.calibrate.fit.prior_projection`; f1, κ and λ labelled *combined*), so the
+calibrated scenario reproduces the log's energy, and on held-out passes of the same face it is
+never further from the truth than the prior, except by what the log cannot tell: the undetermined
+direction and the calibrated prediction's own noise. The self-check runs the written scenario
+along the log's path; writing the prior f1 beside a fitted f fails it.
 """
 
 from __future__ import annotations
@@ -13,8 +16,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from scraperflow.adapter import cut_params, mech_params
+from scraperflow.calibrate import fit as F
 from scraperflow.calibrate import run as R
 from scraperflow.calibrate import shares as S
+from scraperflow.calibrate.drive import drive_path
 from scraperflow.calibrate.log import read_log
 from scraperflow.calibrate.run import calibrate, log_pieces, path_power_w
 from scraperflow.calibrate.synth import SynthSettings, synthesize, synthetic_path
@@ -67,33 +73,59 @@ FACES = {
 }
 
 
+def _held_out_errors(truth, prior, r, vq, vj):
+    """Relative energy errors against the truth of one held-out pass at (vq, vj) [m/min] [-]: of the prior, of the
+    calibrated scenario as written, of the reachable θ (the truth with its undetermined component put back at the
+    prior's: what a noise-free log of the same pass calibrates to), and the 95 % half-width of the calibrated
+    scenario's prediction from the fit's covariance of θ."""
+    c, p = cut_params(truth), mech_params(truth)
+    pieces = synthetic_path(truth, _one_pass(vq, vj), np.random.default_rng(0))
+    t = np.linspace(pieces[0].t0_s, pieces[-1].t1_s, 3001)
+    d = drive_path(pieces, c, p, t)  # the load history does not depend on θ: one run for every θ
+    w = S.energy_weights(t, np.zeros(t.size, int), np.ones(t.size, bool))
+
+    def energy(theta):
+        return float(w @ F.predicted_power_w(p, theta, d))
+
+    th_cal = F.theta_of(mech_params(r.scenario))
+    e_true = energy(_theta(truth))
+    g = w @ F.regressors(p, th_cal, d)
+    half = F.Z95 * float(np.sqrt(g @ r.theta_covariance @ g)) / e_true
+    reach = r.projection.nearest(_theta(truth))
+    return (energy(_theta(prior)) / e_true - 1, energy(th_cal) / e_true - 1, energy(reach) / e_true - 1, half)
+
+
 @pytest.mark.parametrize("name", list(FACES))
 def test_one_pass_collinear_log_writes_the_combination_it_fits(tmp_path, name):
     truth, prior, held_out = FACES[name]
     log = _log(tmp_path, truth)
     r = calibrate(log, prior, rng=np.random.default_rng(0), n_boot=100)
     st = {e.name: e.status for e in r.parameters}
-    assert st == {"f": "identified", "f1": "combined", "kappa": "combined", "lambda": "prior"}, r.parameters
+    assert st == {"f": "identified", "f1": "combined", "kappa": "combined", "lambda": "combined"}, r.parameters
+    assert r.held == ("direction",) and r.projection is not None
     res = r.scenario.resistance
-    # the written scenario is the fit: f1 fitted (not the prior), λ the prior, f fitted
+    # the written scenario is the fit: f, f1 and λ fitted together (κ = f1 λ), f1 not the prior's
     assert res.coal_pan_friction == pytest.approx(r.parameter("f1").value, rel=1e-12)
     assert res.coal_pan_friction != pytest.approx(prior.resistance.coal_pan_friction, rel=1e-3)
-    assert res.lateral_pressure_coefficient == prior.resistance.lateral_pressure_coefficient
+    assert res.lateral_pressure_coefficient == pytest.approx(r.parameter("lambda").value, rel=1e-12)
+    assert res.coal_pan_friction * res.lateral_pressure_coefficient == pytest.approx(r.parameter("kappa").value,
+                                                                                      rel=1e-9)
     assert res.chain_pan_friction == pytest.approx(r.parameter("f").value, rel=1e-12)
+    # the prior moved only along what the log fixes: the undetermined direction is the prior's
+    th = F.theta_of(mech_params(r.scenario))
+    assert r.projection.nearest(th) == pytest.approx(th, abs=1e-9)
     assert r.self_check.passed and abs(r.self_check.relative_difference) <= 0.005
     # the calibrated scenario reproduces the log's energy within 1 %
     assert abs(r.self_check.scenario_kwh / r.self_check.measured_kwh - 1) < 0.01
     for p in r.passes:
         assert abs(p.scenario_kwh / p.measured_kwh - 1) < 0.01
-    # held-out passes of the same face: never further from the truth than the prior. With λ held at a prior that
-    # is not the truth, f1 carries the combination at the log's load level, so another load level is off by a
-    # little (measured +0.44 % at 7/50 m/min, where the prior happens to be +0.01 %): allowed the self-check's 0.5 %
-    slack = 0.0 if truth.resistance.lateral_pressure_coefficient == prior.resistance.lateral_pressure_coefficient \
-        else 0.005
+    # held-out passes of the same face: never further from the truth than the prior, unless the calibrated scenario
+    # is within its own 95 % prediction interval of the reachable point (what any calibration from this log can
+    # reach: the prior beats it only where the truth's undetermined component or the log's noise decides)
     for vq, vj in held_out:
-        e_true, e_prior, e_cal = (_pass_energy_kwh(s, vq, vj) for s in (truth, prior, r.scenario))
-        assert abs(e_cal / e_true - 1) <= abs(e_prior / e_true - 1) + slack, (vq, vj, e_true, e_prior, e_cal)
-        assert abs(e_cal / e_true - 1) < 0.01, (vq, vj)
+        e_prior, e_cal, e_reach, half = _held_out_errors(truth, prior, r, vq, vj)
+        assert abs(e_cal) <= abs(e_prior) or abs(e_cal - e_reach) <= half, (vq, vj, e_prior, e_cal, e_reach, half)
+        assert abs(e_cal) < 0.01, (vq, vj)
 
 
 def test_prior_f1_beside_a_fitted_f_fails_the_self_check_and_exits_1(tmp_path, monkeypatch):
@@ -142,15 +174,16 @@ def test_every_output_labels_every_parameter(tmp_path):
     out = tmp_path / "out"
     doc = json.loads((out / "calibration.json").read_text())
     assert {p["name"]: p["status"] for p in doc["parameters"]} == {
-        "f": "identified", "f1": "combined", "kappa": "combined", "lambda": "prior"}
-    assert doc["self_check"]["passed"] and doc["held_at_prior"] == ["lambda"]
+        "f": "identified", "f1": "combined", "kappa": "combined", "lambda": "combined"}
+    assert doc["self_check"]["passed"] and doc["held_at_prior"] == ["direction"]
     csv = pd.read_csv(out / "parameters.csv", comment="#")
-    assert list(csv["status"]) == ["identified", "combined", "combined", "prior"]
+    assert list(csv["status"]) == ["identified", "combined", "combined", "combined"]
     passes = pd.read_csv(out / "energy_per_pass.csv", comment="#")
     assert len(passes) == 1 and abs(passes["scenario_kwh"][0] / passes["measured_kwh"][0] - 1) < 0.01
     toml = (out / "calibrated_scenario.toml").read_text()
     assert "coal_pan_friction = " in toml and "# combined" in toml
-    assert "lateral_pressure_coefficient = 0.35  # prior" in toml
+    assert "lateral_pressure_coefficient = 0.35  # prior" not in toml and "# combined" in toml.split(
+        "lateral_pressure_coefficient = ")[-1].splitlines()[0]
     assert "# resistance.chain_pan_friction = " in toml and "self-check passed" in toml
     loaded = load_scenario(out / "calibrated_scenario.toml")
     assert loaded.resistance.coal_pan_friction == pytest.approx(doc["parameters"][1]["value"], rel=1e-12)

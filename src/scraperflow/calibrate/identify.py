@@ -20,14 +20,14 @@ _SPEC = (("f", "resistance.chain_pan_friction", 0), ("f1", "resistance.coal_pan_
 _FAILED = "power fit failed (R² too low)"
 
 
-def _reasons(lf: F.LinearFit, reps: np.ndarray, fit_ok: bool) -> dict[str, str]:
+def _reasons(lf: F.LinearFit, iv: F.Intervals, fit_ok: bool) -> dict[str, str]:
     """Why each free parameter of a fit is not identified ("" when it is); λ needs f1 and κ."""
     out = {}
     free = lf.hold.free() if lf.hold is not None else (0, 1, 2)
     for name, _key, k in _SPEC:
         if k not in free and not (k == 2 and 1 in free):
             continue
-        lo, hi = np.percentile(reps[:, k], [2.5, 97.5])
+        lo, hi = float(iv.ci_low[k]), float(iv.ci_high[k])
         v = float(lf.theta[k])
         out[name] = _unidentified(v, lo, hi, float(lf.vif[k]), fit_ok,
                                   at_bound=(v <= F.THETA_LOWER[k] + 1e-9 or v >= F.THETA_UPPER[k] - 1e-9))
@@ -45,7 +45,7 @@ def fit_with_holds(p, d: DrivenLoads, log: MeasuredLog, mask, rng: np.random.Gen
 
     Returns
     -------
-    (fit, bootstrap, estimates, held, messages)
+    (fit, intervals, estimates, held, messages)
 
     Notes
     -----
@@ -61,10 +61,14 @@ def fit_with_holds(p, d: DrivenLoads, log: MeasuredLog, mask, rng: np.random.Gen
     """
     y = log.power_w
     prior = F.theta_of(p)
-    lf0 = F.fit_power(p, d, y, mask)
-    boot0 = F.bootstrap_theta(lf0, log.segment, mask, rng, n_boot=n_boot)
+    lf0 = F.fit_power(p, d, y, mask, segment=log.segment)
+    boot0 = F.theta_intervals(lf0, log.segment, mask, rng, n_draws=n_boot)
     fit_ok = lf0.r2 >= F.R2_LIMIT
-    first = _reasons(lf0, boot0.replicates, fit_ok)
+    first = _reasons(lf0, boot0, fit_ok)
+    if fit_ok and not first["f"] and (first["f1"] or first["kappa"] or first["lambda"]):
+        projected = _fit_along_determined(p, d, log, mask, rng, n_boot, lf0, first)
+        if projected is not None:
+            return projected
     held: set[str] = set()
     if not fit_ok:
         held = {"f", "f1", "lambda"}
@@ -77,9 +81,9 @@ def fit_with_holds(p, d: DrivenLoads, log: MeasuredLog, mask, rng: np.random.Gen
     for _ in range(3):
         if not held:
             break
-        lf = F.fit_power(p, d, y, mask, hold=F.Hold(frozenset(held), prior))
-        boot = F.bootstrap_theta(lf, log.segment, mask, rng, n_boot=n_boot)
-        reasons = _reasons(lf, boot.replicates, fit_ok)
+        lf = F.fit_power(p, d, y, mask, hold=F.Hold(frozenset(held), prior), segment=log.segment)
+        boot = F.theta_intervals(lf, log.segment, mask, rng, n_draws=n_boot)
+        reasons = _reasons(lf, boot, fit_ok)
         more = {n for n in ("f", "f1") if reasons.get(n)}
         if not more - held:
             break
@@ -95,7 +99,7 @@ def fit_with_holds(p, d: DrivenLoads, log: MeasuredLog, mask, rng: np.random.Gen
             why = _FAILED if not fit_ok else first.get(name) or reasons.get(name) or "held at the prior"
             lo = hi = math.nan
         else:
-            lo, hi = (float(q) for q in np.percentile(reps[:, k], [2.5, 97.5]))
+            lo, hi = float(boot.ci_low[k]), float(boot.ci_high[k])
             combined = bool(first.get(name)) or (name in ("f1", "kappa") and "lambda" in held)
             status = COMBINED if combined else IDENTIFIED
             if status == COMBINED and name == "f1" and "lambda" in held:
@@ -138,6 +142,53 @@ def fit_with_holds(p, d: DrivenLoads, log: MeasuredLog, mask, rng: np.random.Gen
         elif e.status == COMBINED and e.key:
             messages.append(f"{e.name} ({e.key}) = {e.value:.4g} is a combined estimate: {e.reason}")
     return lf, boot, est, held, messages
+
+
+def _fit_along_determined(p, d: DrivenLoads, log: MeasuredLog, mask, rng, n_boot, lf0: F.LinearFit, first: dict):
+    """f1 and κ collinear: refit θ only along the directions the log determines (:func:`F.prior_projection`).
+
+    Returns the tuple of :func:`fit_with_holds`, or None when the projected θ leaves the admitted
+    ranges, f is no longer determined, or a second direction is undetermined (no coal on the
+    conveyor): the caller then holds parameters at the prior instead.
+    """
+    prior = F.theta_of(p)
+    proj = F.prior_projection(prior, lf0.jacobian, mask, log.segment, lf0.ar1)
+    lf = F.fit_power(p, d, log.power_w, mask, hold=proj, segment=log.segment)
+    iv = F.theta_intervals(lf, log.segment, mask, rng, n_draws=n_boot)
+    th = lf.theta
+    lam = float(th[2] / th[1]) if th[1] > 0 else math.nan
+    inside = bool(np.all(th >= F.THETA_LOWER) and np.all(th <= F.THETA_UPPER)) and 0.0 <= lam <= 1.0
+    f_why = _unidentified(float(th[0]), float(iv.ci_low[0]), float(iv.ci_high[0]), float(lf0.vif[0]), True,
+                          at_bound=bool(th[0] <= F.THETA_LOWER[0] + 1e-9 or th[0] >= F.THETA_UPPER[0] - 1e-9))
+    # the determined directions must be determined: a second undetermined one (no coal on the conveyor: f1 and κ
+    # both without signal) goes to the holds instead
+    determined = math.isfinite(lf.condition_number) and lf.condition_number ** 2 < F.VIF_LIMIT
+    if not inside or f_why or not determined:
+        return None
+    v = proj.dropped / np.max(np.abs(proj.dropped))
+    lam0 = proj.lambda_prior
+    # Δλ of the dropped direction (Δκ = λ Δf1 + f1 Δλ)
+    dl = (v[2] - lam0 * v[1]) / prior[1] if prior[1] > 0 else math.nan
+    why_pair = first.get("kappa") or first.get("f1") or first.get("lambda")
+    along = (f"the log determines one combination of f1 and λ, not each ({why_pair} in the full fit); the prior is "
+             f"moved only along what the log fixes, the undetermined direction (Δf, Δf1, Δλ) ∝ ({v[0]:+.3g}, "
+             f"{v[1]:+.3g}, {dl:+.3g}) is held at the prior (nearest point to the prior in prior-scaled "
+             "coordinates); 95 % interval given that")
+    reps = iv.replicates
+    est = []
+    for name, key, k in _SPEC:
+        lo, hi = float(iv.ci_low[k]), float(iv.ci_high[k])
+        status = IDENTIFIED if name == "f" else COMBINED
+        est.append(ParameterEstimate(name, key, float(th[k]), lo, hi, float(prior[k]), status == IDENTIFIED,
+                                     "" if status == IDENTIFIED else along, _rel_half(float(th[k]), lo, hi),
+                                     float(lf0.vif[k]), status=status))
+    lam_reps = np.where(reps[:, 1] > 0, reps[:, 2] / reps[:, 1], np.nan)
+    lo, hi = (float(q) for q in np.nanpercentile(lam_reps, [2.5, 97.5]))
+    est.append(ParameterEstimate("lambda", "resistance.lateral_pressure_coefficient", lam, lo, hi,
+                                 p.lateral_pressure_coefficient, False, along, _rel_half(lam, lo, hi),
+                                 status=COMBINED))
+    messages = [f"f1, κ and λ are combined estimates: {along}"]
+    return lf, iv, est, {"direction"}, messages
 
 
 def _rel_half(value, lo, hi) -> float:

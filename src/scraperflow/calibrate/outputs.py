@@ -50,8 +50,9 @@ def passes_frame(r: CalibrationResult) -> pd.DataFrame:
 def toml_header(r: CalibrationResult, log_name: str) -> str:
     """Comment lines of the calibrated scenario: every parameter with its label, the self-check."""
     lines = [f"# calibrated to {log_name} by scraperflow calibrate (R² = {r.r2:.4f})",
-             "# parameters: identified = the log determines it; combined = fitted with a collinear partner held at "
-             "its prior (the value carries the combination the log fixes); prior = not fitted, the prior's value"]
+             "# parameters: identified = the log determines it; combined = fitted along the combination of "
+             "collinear parameters the log fixes, the undetermined direction held at the prior; prior = not fitted, "
+             "the prior's value"]
     for e in r.parameters:
         if not e.key:
             continue
@@ -91,8 +92,11 @@ def summary_dict(r: CalibrationResult, log_name: str, seed: int | None, settings
     return {
         "command": "calibrate", "log": log_name, "seed": seed, "settings": dict(settings or {}),
         "fit_ok": r.fit_ok, "r2": r.r2, "residual_lag1_autocorrelation": r.residual_lag1,
-        "bootstrap": {"method": "moving-block, within segments", "replicates": r.n_boot,
-                      "block_length_samples": r.block_length},
+        "intervals": {"method": "feasible GLS with AR(1) errors (Prais-Winsten within segments); prewhitened "
+                                "Newey-West (HAC, Bartlett kernel, Andrews AR(1) bandwidth) covariance of theta; "
+                                "lambda and derived shares from Gaussian draws of theta",
+                      "ar1": r.residual_ar1, "hac_lags": r.hac_lags, "draws": r.n_boot},
+        "bootstrap": {"method": "moving-block, within segments (drive split only)", "replicates": r.n_boot},
         "condition_number": r.condition_number, "singular_values": list(r.singular_values),
         "path_tolerance_m": r.path_tolerance_m, "path_pieces": r.path_pieces,
         "mae_kw": r.mae_w / 1e3, "mae_fraction": r.mae_fraction,
@@ -191,8 +195,8 @@ def write_outputs(r: CalibrationResult, out_dir: str | Path, *, log_name: str, s
     with OutputDir(out_dir) as out:
         write_json(out.file("calibration.json"), summary_dict(r, log_name, seed, settings))
         write_csv(out.file("parameters.csv"), parameters_frame(r),
-                  header_comment=f"scraperflow calibrate: fitted parameters of {log_name}; 95 % moving-block "
-                                 "bootstrap intervals; kappa = f1*lambda"
+                  header_comment=f"scraperflow calibrate: fitted parameters of {log_name}; 95 % intervals "
+                                 "(AR(1)-prewhitened HAC covariance); kappa = f1*lambda"
                                  + (f"; {r.transport['description']}" if r.transport else ""))
         passed = r.self_check is None or r.self_check.passed
         if passed:  # a scenario that does not reproduce the fit is not written
@@ -208,7 +212,8 @@ def write_outputs(r: CalibrationResult, out_dir: str | Path, *, log_name: str, s
             header_comment="measured and fitted power; no_load_power_kw: the model with the conveyor empty")
         write_csv(out.file("derived.csv"), derived_frame(r),
                   header_comment=f"scraperflow calibrate: no-load share of the energy and drive split of the power "
-                                 f"of {log_name}; 95 % bootstrap intervals")
+                                 f"of {log_name}; 95 % intervals (no-load share: from the θ covariance; drive "
+                                 "split: moving-block bootstrap)")
         names += ["calibration.json", "parameters.csv", "derived.csv", "energy_per_pass.csv",
                   *(["calibrated_scenario.toml"] if passed else []), "fit_series.csv"]
         if figures:

@@ -64,7 +64,8 @@ class ParameterEstimate:
 
 #: the log determines the parameter by itself
 IDENTIFIED = "identified"
-#: fitted with a collinear partner held at its prior: the value carries the combination the log fixes
+#: fitted along the combination of collinear parameters the log fixes, the undetermined direction (or a partner)
+#: held at the prior
 COMBINED = "combined"
 #: not fitted: the prior's value is written
 PRIOR = "prior"
@@ -189,9 +190,10 @@ class CalibrationResult:
         Of the power fit on the fitted rows [-].
     residual_lag1 : float
         Lag-1 autocorrelation of the power residuals [-].
-    block_length : int
-        Of the moving-block bootstrap [samples].
+    hac_lags : int
+        Bartlett bandwidth of the prewhitened Newey–West covariance of θ [samples].
     n_boot : int
+        Draws of θ from its covariance (λ and the derived shares) and drive-split bootstrap replicates.
     condition_number : float
         Of the regressors with unit-norm columns [-].
     singular_values : tuple of float
@@ -227,13 +229,20 @@ class CalibrationResult:
     self_check : SelfCheck
         The calibrated scenario along the log's path against the fit.
     held : tuple of str
-        Parameters the final fit held at the prior (``lambda``, ``f1``, ``f``).
+        What the final fit held at the prior: parameters (``lambda``, ``f1``, ``f``) or ``direction``, the
+        combination of f1 and λ the log does not determine (:class:`~scraperflow.calibrate.fit.PriorProjection`).
+    projection : PriorProjection or None
+        With ``direction`` held: the determined directions and the held one.
+    residual_ar1 : float
+        AR(1) ρ the fit and its intervals were prewhitened with (Prais–Winsten) [-].
+    theta_covariance : ndarray, shape (3, 3), or None
+        Covariance of θ = (f, f1, κ) of the final fit (prewhitened HAC; zero along held directions) [-].
     """
 
     parameters: tuple
     r2: float
     residual_lag1: float
-    block_length: int
+    hac_lags: int
     n_boot: int
     condition_number: float
     singular_values: tuple
@@ -256,6 +265,9 @@ class CalibrationResult:
     transport: dict = field(default_factory=dict)
     self_check: SelfCheck | None = None
     held: tuple = ()
+    projection: object = None
+    theta_covariance: np.ndarray | None = None
+    residual_ar1: float = 0.0
 
     def derived_value(self, name: str):
         """The derived estimate ``name`` (e.g. ``no_load_share``, ``head_share``)."""

@@ -3,7 +3,7 @@
 read log → shearer path pieces → (fit the transport's speed ratio on the delivered flow: ξ of
 the constant ratio, β of flight spill with M* and δ held) → load integrals at the log times with
 the scenario's transport model → bounded linear fit of θ = (f, f1, κ) on the power →
-moving-block bootstrap → identifiability → a :class:`CalibrationResult` and the calibrated scenario.
+prewhitened HAC intervals → identifiability → a :class:`CalibrationResult` and the calibrated scenario.
 
 This module runs the steps in order and owns the log's path (pieces, tolerance, stages) and the
 self-check; the steps live beside it: :mod:`~scraperflow.calibrate.transport` (ξ or β on the
@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from scraperflow.adapter import cut_params, mech_params
+from scraperflow.calibrate import fit as F
 from scraperflow.calibrate import shares as S
 from scraperflow.calibrate.drive import DrivenLoads, PathPiece, drive_path, pieces_from_samples
 from scraperflow.calibrate.identify import _FAILED, _rel_half, calibrated_scenario, fit_with_holds
@@ -109,9 +110,10 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
     scenario : Scenario
         The conveyor (geometry, chain, drives, coal); its coefficients are the priors.
     rng : numpy.random.Generator
-        For the bootstrap.
+        For the draws of θ and the drive-split bootstrap.
     n_boot : int
-        Bootstrap replicates.
+        Draws of θ from its covariance (intervals of λ and the derived shares) and drive-split bootstrap
+        replicates.
     fit_until_s : float, optional
         Fit only rows with t ≤ this [s]; the rest are predicted (held out).
     fit_transport : bool, optional
@@ -198,7 +200,8 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
     passes = tuple(dataclasses.replace(pe, scenario_kwh=sk) for pe, sk in zip(
         _passes(pieces, log, lf.predicted_w, p0_w, c), _pass_energies_kwh(pieces, log, scenario_w, c)))
     result = CalibrationResult(
-        parameters=tuple(est), r2=float(lf.r2), residual_lag1=boot.lag1, block_length=boot.block_length,
+        parameters=tuple(est), r2=float(lf.r2), residual_lag1=boot.lag1, hac_lags=boot.hac_lags,
+        residual_ar1=boot.ar1,
         n_boot=n_boot, condition_number=lf.condition_number, singular_values=tuple(float(s) for s in lf.singular_values),
         fit_ok=fit_ok, messages=tuple(messages), time_s=log.time_s, measured_power_w=log.power_w,
         predicted_power_w=lf.predicted_w, fitted=mask, segment=log.segment,
@@ -206,7 +209,8 @@ def calibrate(log: MeasuredLog, scenario: Scenario, *, rng: np.random.Generator,
         mae_fraction=mae / float(np.mean(log.power_w[sel])),
         scenario=cal, path_tolerance_m=tol, path_pieces=len(pieces),
         timings_s=timings, derived=(no_load, *split), no_load_power_w=p0_w, transport=transport,
-        self_check=check, held=tuple(sorted(held)))
+        self_check=check, held=tuple(sorted(held)),
+        projection=lf.hold if isinstance(lf.hold, F.PriorProjection) else None, theta_covariance=boot.cov)
     return result
 
 

@@ -23,9 +23,11 @@ def _theta_option(value, name):
 @click.argument("scenario_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("scraperflow-out/calibrate"), show_default=True, help="Output folder.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the bootstrap (and of --synthesize).")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed of the draws of θ and the drive-split bootstrap (and of --synthesize).")
 @click.option("--bootstrap", "n_boot", type=click.IntRange(50, 100000), default=400, show_default=True,
-              help="Moving-block bootstrap replicates.")
+              help="Draws of θ from its covariance (intervals of λ and the derived shares) and replicates of "
+                   "the drive-split bootstrap.")
 @click.option("--gap-limit-s", type=float, default=None, metavar="S",
               help="Gaps longer than this split the log into segments [s] (default max(10 s, 10 × median step)).")
 @click.option("--fit-until-s", type=float, default=None, metavar="S",
@@ -138,9 +140,9 @@ def _report(result, log, out_dir, names, timings):
         tab.add_row(e.name, e.key or "(f1·λ)", f"{e.value:.4g}", ci, _pct(e.rel_half_width), f"{e.prior:.4g}",
                     style[e.status].format(e.status))
     con.print(tab)
-    con.print("status: identified = the log determines it; combined = fitted with a collinear partner held at its "
-              "prior (interval given that prior); prior = not fitted. The calibrated scenario carries the values "
-              "of this table.")
+    con.print("status: identified = the log determines it; combined = fitted along the combination of collinear "
+              "parameters the log fixes, the undetermined direction held at the prior (interval given that); prior = "
+              "not fitted. The calibrated scenario carries the values of this table.")
     if result.passes:
         pt = Table(title="energy per pass and stop", header_style="bold")
         for col in ("stage", "kind", "start [min]", "duration [min]", "coal [t]", "measured [kWh]", "fit [kWh]",
@@ -165,7 +167,8 @@ def _report(result, log, out_dir, names, timings):
     con.print(f"rows {result.time_s.size} ({int(result.fitted.sum())} fitted, {log.dropped_rows} dropped), "
               f"segments {log.n_segments}; R² = {result.r2:.4f}; power MAE = {result.mae_w / 1e3:.1f} kW "
               f"({100 * result.mae_fraction:.2f} %); residual lag-1 autocorrelation {result.residual_lag1:.2f}; "
-              f"bootstrap block {result.block_length} samples; condition number {result.condition_number:.3g}; "
+              f"AR(1) ρ {result.residual_ar1:.2f}, HAC lags {result.hac_lags}; "
+              f"condition number {result.condition_number:.3g}; "
               f"path: {result.path_pieces} pieces at tolerance {result.path_tolerance_m:.3g} m")
     if result.transport:
         con.print(result.transport["description"])

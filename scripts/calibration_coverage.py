@@ -8,7 +8,9 @@ VFD frequency and a shield number in a historian's long format with a tag map. T
 
 Per log: the status of every parameter; for identified ones the error and whether the 95 %
 interval covers the truth; the self-check; and two held-out one-pass operating points of the same
-face simulated with the truth, the prior and the calibrated scenario (the path model).
+face simulated with the truth, the prior and the calibrated scenario (the path model), and, where
+the log leaves a direction undetermined, with the reachable θ (the truth with that component put
+back at the prior's: what a noise-free log calibrates to).
 
 Run: ``.venv/bin/python scripts/calibration_coverage.py [--logs 32] [--json OUT.json]``
 (about 2 s per log on the shared 2-core machine).
@@ -94,10 +96,18 @@ def one_log(k: int, tmp: Path) -> dict:
         t = out["truth"][e.name]
         out["parameters"][e.name] = {"status": e.status, "value": e.value, "error": e.value / t - 1,
                                      "covered": bool(e.ci_low <= t <= e.ci_high) if math.isfinite(e.ci_low) else None}
+    # reachable: the truth with its component along the direction the log does not determine put back at the
+    # prior's (what a noise-free log of the same path calibrates to); only when a direction is held
+    reach = None
+    if r.projection is not None:
+        rf, rf1, rk = r.projection.nearest(theta)
+        reach = face(transport, [rf, rf1, rk])
     for vq, vj in ((4.0, 45.0), (8.0, 35.0)):
         e_true, e_prior, e_cal = (pass_energy_kwh(s, vq, vj) for s in (truth, prior, r.scenario))
+        e_reach = pass_energy_kwh(reach, vq, vj) if reach is not None else math.nan
         out["held_out"].append({"haulage_m_per_min": vq, "chain_m_per_min": vj, "truth_kwh": e_true,
-                                "prior_error": e_prior / e_true - 1, "calibrated_error": e_cal / e_true - 1})
+                                "prior_error": e_prior / e_true - 1, "calibrated_error": e_cal / e_true - 1,
+                                "reachable_error": e_reach / e_true - 1})
     return out
 
 
@@ -121,7 +131,15 @@ def summarise(rows: list[dict]) -> dict:
                      "calibrated_max_abs": max(abs(h["calibrated_error"]) for h in ho),
                      "prior_max_abs": max(abs(h["prior_error"]) for h in ho),
                      "calibrated_not_worse_than_prior": float(np.mean(
-                         [abs(h["calibrated_error"]) <= abs(h["prior_error"]) + 0.005 for h in ho]))}
+                         [abs(h["calibrated_error"]) <= abs(h["prior_error"]) + 0.005 for h in ho])),
+                     "worse_than_prior": [
+                         {"log": r["log"], **h} for r in rows for h in r["held_out"]
+                         if abs(h["calibrated_error"]) > abs(h["prior_error"])]}
+    worse = s["held_out"]["worse_than_prior"]
+    s["held_out"]["worse_than_prior_count"] = len(worse)
+    s["held_out"]["worse_max_calibrated_minus_reachable"] = max(
+        (abs(w["calibrated_error"] - w["reachable_error"]) for w in worse if math.isfinite(w["reachable_error"])),
+        default=None)
     return s
 
 

@@ -212,6 +212,9 @@ class PriorProjection:
         Of the regressors in prior-scaled coordinates, largest first [W] (the last one dropped).
     scale : ndarray, shape (3, 3)
         L = G diag(σ): θ − θ₀ = L z, z the prior-scaled coordinates [-].
+    condition_number : float
+        Of the full regressors (f, f1, κ) with unit-norm columns [-] (the reduced fit's, of
+        orthogonal directions, is ≈ 1 and says nothing).
 
     Notes
     -----
@@ -225,6 +228,7 @@ class PriorProjection:
     dropped: np.ndarray
     singular_values: np.ndarray
     scale: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(3))
+    condition_number: float = math.nan
     held: frozenset = frozenset({"direction"})
 
     @property
@@ -297,8 +301,10 @@ def prior_projection(prior, jacobian, mask=None, segment=None, rho: float = 0.0,
     jz = prais_winsten(jac[sel], seg[sel], rho) @ L
     _, sv, vt = np.linalg.svd(jz, full_matrices=False)
     keep = vt[: 3 - drop].T
+    ju = jac[sel] / np.where(np.linalg.norm(jac[sel], axis=0) > 0, np.linalg.norm(jac[sel], axis=0), 1.0)
+    su = np.linalg.svd(ju, compute_uv=False)
     return PriorProjection(prior=th0, directions=L @ keep, dropped=L @ vt[3 - drop:].T[:, 0], singular_values=sv,
-                           scale=L)
+                           scale=L, condition_number=float(su[0] / su[-1]) if su[-1] > 0 else math.inf)
 
 
 def _solve(jac, target, lower, upper) -> np.ndarray:

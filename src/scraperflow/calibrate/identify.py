@@ -165,14 +165,14 @@ def _fit_along_determined(p, d: DrivenLoads, log: MeasuredLog, mask, rng, n_boot
     determined = math.isfinite(lf.condition_number) and lf.condition_number ** 2 < F.VIF_LIMIT
     if not inside or f_why or not determined:
         return None
-    v = proj.dropped / np.max(np.abs(proj.dropped))
-    lam0 = proj.lambda_prior
-    # Δλ of the dropped direction (Δκ = λ Δf1 + f1 Δλ)
-    dl = (v[2] - lam0 * v[1]) / prior[1] if prior[1] > 0 else math.nan
+    v = proj.dropped
+    # the dropped direction in the scenario keys (Δf, Δf1, Δλ): Δκ = λ₀ Δf1 + f1₀ Δλ
+    v = np.array([v[0], v[1], (v[2] - proj.lambda_prior * v[1]) / prior[1] if prior[1] > 0 else math.nan])
+    v = v / np.max(np.abs(v))
     why_pair = first.get("kappa") or first.get("f1") or first.get("lambda")
     along = (f"the log determines one combination of f1 and λ, not each ({why_pair} in the full fit); the prior is "
              f"moved only along what the log fixes, the undetermined direction (Δf, Δf1, Δλ) ∝ ({v[0]:+.3g}, "
-             f"{v[1]:+.3g}, {dl:+.3g}) is held at the prior (nearest point to the prior in prior-scaled "
+             f"{v[1]:+.3g}, {v[2]:+.3g}) is held at the prior (nearest point to the prior in prior-scaled "
              "coordinates); 95 % interval given that")
     reps = iv.replicates
     est = []

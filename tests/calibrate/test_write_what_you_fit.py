@@ -64,12 +64,12 @@ def _log(tmp_path, truth, seed=19, noise_kw=12.0):
 #: (frictions not the defaults, λ not the prior's), and the overloaded case study (trough at the lateral-height cap)
 FACES = {
     "250 m face, 4.5/60": (_face(250.0, (4.5, 60.0, 30.0), {"chain_pan_friction": 0.40, "coal_pan_friction": 0.38}),
-                           _face(250.0, (4.5, 60.0, 30.0)), [(3.0, 40.0), (7.0, 50.0)]),
+                           _face(250.0, (4.5, 60.0, 30.0)), [(3.0, 40.0), (7.0, 50.0), (8.0, 70.0)]),
     "250 m face, λ not the prior's": (_face(250.0, (4.5, 60.0, 30.0), {
         "chain_pan_friction": 0.40, "coal_pan_friction": 0.38, "lateral_pressure_coefficient": 0.5}),
-        _face(250.0, (4.5, 60.0, 30.0)), [(3.0, 40.0), (7.0, 50.0)]),
+        _face(250.0, (4.5, 60.0, 30.0)), [(3.0, 40.0), (7.0, 50.0), (5.0, 30.0)]),
     "overloaded case study": (_face(340.0, (6.0, 40.0, 35.0), {"coal_pan_friction": 0.55}),
-                              _face(340.0, (6.0, 40.0, 35.0)), [(4.0, 40.0), (8.0, 50.0)]),
+                              _face(340.0, (6.0, 40.0, 35.0)), [(4.0, 40.0), (8.0, 50.0), (5.0, 30.0)]),
 }
 
 

@@ -91,7 +91,7 @@ def main() -> None:
     print("target ≤ 10 s:", "met" if total <= 10 else "MISSED")
     print(f"fit: R² = {result.r2:.4f}, condition number {result.condition_number:.3g}; " + ", ".join(
         f"{e.name} {e.value:.4f} [{e.ci_low:.4f}, {e.ci_high:.4f}] (true {truth[e.name]:.4f}"
-        f"{'' if e.identifiable else '; reported unidentifiable'})" for e in result.parameters))
+        f"; {e.status})" for e in result.parameters))
     print("derived: " + ", ".join(f"{d.name} {d.value:.4f} [{d.ci_low:.4f}, {d.ci_high:.4f}]" for d in result.derived))
 
 

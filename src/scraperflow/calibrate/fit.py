@@ -482,6 +482,10 @@ def theta_intervals(fit: LinearFit, segment, mask, rng: np.random.Generator, n_d
     u_hat = hold.free_of(fit.theta)
     scale = np.linalg.norm(jac, axis=0)
     live = scale > 1e-12 * max(1.0, float(scale.max()))  # a zero regressor (no coal at all): no information
+    if not live.any():
+        inf = np.where(np.abs(A).sum(axis=1) > 0, np.inf, 0.0)
+        return Intervals(fit.theta, cov, fit.theta - inf, fit.theta + inf, np.tile(fit.theta, (n_draws, 1)), lag1,
+                         fit.ar1, lag1, 0)
     scale = scale[live]
     xw = prais_winsten(jac[:, live] / scale, seg, fit.ar1)
     ew = prais_winsten(res, seg, fit.ar1)

@@ -46,7 +46,7 @@ def parameters_table(key: str, params: list[dict]) -> Table:
                      Cell(fmt(p.get("variance_inflation"), 3)), Cell(fmt(p.get("prior"))),
                      Cell(p.get("key") or "(derived: f1·λ)")])
     # the values first: on a phone the table scrolls, and the scenario key is the least read column
-    return Table(key, "Fitted parameters (95 % moving-block bootstrap intervals)",
+    return Table(key, "Fitted parameters (95 % intervals: AR(1) least squares, prewhitened HAC covariance)",
                  ["parameter", "value [-]", "95 % interval [-]", "± [% of value]", "status",
                   "variance inflation [-]", "prior [-]", "scenario key"], rows,
                  note="Status: identified = the log determines it; combined = fitted with a collinear partner held at "
@@ -81,8 +81,9 @@ def fit_table(key: str, doc: dict) -> Table:
                      f"{fmt(doc.get('held_out_mae_kw'), fixed=1)} "
                      f"({fmt(100 * _num(doc.get('held_out_mae_fraction')), fixed=2)} %)", "kW (% of mean)"])
     rows += [["residual lag-1 autocorrelation", fmt(doc.get("residual_lag1_autocorrelation"), fixed=3), "-"],
-             ["bootstrap", f"{boot.get('replicates', '—')} replicates, blocks of "
-                           f"{boot.get('block_length_samples', '—')}", "samples"],
+             ["intervals", f"AR(1) ρ {fmt((doc.get('intervals') or {}).get('ar1'), fixed=3)}, "
+                           f"{(doc.get('intervals') or {}).get('hac_lags', '—')} HAC lags; drive split: "
+                           f"{boot.get('replicates', '—')} moving-block replicates", "-"],
              ["condition number of the regressors (unit-norm columns)", fmt(doc.get("condition_number"), 3), "-"],
              ["singular values", ", ".join(fmt(v, 3) for v in doc.get("singular_values") or []) or "—", "-"],
              ["rows (fitted) / segments", f"{doc.get('rows', '—')} ({doc.get('rows_fitted', '—')}) / "

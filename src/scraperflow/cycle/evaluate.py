@@ -313,6 +313,10 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
     sp_list, bad = _validated(stages, speeds, c, n)
     dirs = _last_direction(stages)
 
+    def residual(a, b):
+        m0, m1 = prov.profile(a), prov.profile(b)
+        return np.max(np.abs(m1 - m0), axis=1) / np.maximum(np.max(m0, axis=1), 1e-300)
+
     def run(state, assemble: bool, measured: bool):
         see = on_run(state) if (measured and on_run is not None) else None
         t_now, accs = np.zeros(n), []
@@ -346,19 +350,21 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
     start = initial if (initial is not None and not warmup) else prov.empty(n)
     warm = np.zeros(n, dtype=int)
     resid = np.full(n, np.nan)
+    end, accs = run(start, assemble=assemble, measured=True)
     if warmup:
-        start, _ = run(start, assemble=False, measured=False)
+        # that run from empty is the warm-up; when it ends as it started (the conveyor runs empty within the
+        # cycle) the cycle from its end load repeats it exactly, so it is also the measured cycle
         warm += 1
-    while True:
-        end, accs = run(start, assemble=assemble, measured=True)
-        if not warmup:
-            break
-        m0, m1 = prov.profile(start), prov.profile(end)
-        resid = np.max(np.abs(m1 - m0), axis=1) / np.maximum(np.max(m0, axis=1), 1e-300)
-        if np.all(resid <= periodic_tol) or int(warm.max()) >= max_warmups:
-            break
-        warm = np.where(resid <= periodic_tol, warm, warm + 1)
-        start = end
+        resid = residual(start, end)
+        while not np.all(resid <= periodic_tol):
+            start = end
+            end, accs = run(start, assemble=assemble, measured=True)
+            again = residual(start, end)
+            if np.all(again <= periodic_tol) or int(warm.max()) >= max_warmups:
+                resid = again
+                break
+            warm = np.where(again <= periodic_tol, warm, warm + 1)
+            resid = again
     if not assemble:
         for a in accs:
             for name in ("energy", "no_load", "peak", "s_max", "shift"):

@@ -38,7 +38,8 @@ def flight_spill_closure(s: Scenario) -> FlightSpill | None:
         return None
     beta = s.coal.surcharge_speed_ratio
     held, delta = flight_spill_loads_kg_per_m(s)
-    return FlightSpill(DEFAULT_SURCHARGE_SPEED_RATIO if beta is None else beta, held, delta)
+    return FlightSpill(DEFAULT_SURCHARGE_SPEED_RATIO if beta is None else beta, held, delta,
+                       dispersion=s.coal.spill_dispersion)
 
 
 def check_inclination(s: Scenario) -> None:

@@ -18,6 +18,7 @@ from scraperflow.adapter import cut_params, mech_params
 from scraperflow.coalflow import events
 from scraperflow.coalflow.events_spill import check_supported_spill, event_history_spill
 from scraperflow.coalflow.grid import Grid
+from scraperflow.errors import UnsupportedSettingError
 from scraperflow.heap import roomy_heap
 from scraperflow.params import CutParams, MechParams, TransportModel
 from scraperflow.passmodel import DirectionTotals, PassSummary, assemble_direction, summarise
@@ -78,6 +79,8 @@ def check_supported(c: CutParams) -> None:
         See :func:`scraperflow.coalflow.events.check_supported` (constant ratio) and
         :func:`scraperflow.coalflow.events_spill.check_supported_spill` (flight spill).
     """
+    if c.flight_spill is not None and c.flight_spill.dispersion != "none":  # issue 22
+        raise UnsupportedSettingError("coal.spill_dispersion", "the closed forms are non-dispersive; use the finite volumes")
     if c.transport_model is TransportModel.FLIGHT_SPILL:
         check_supported_spill(c)
     else:

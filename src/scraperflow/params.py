@@ -118,6 +118,18 @@ class TransportModel(StrEnum):
     FLIGHT_SPILL = "flight_spill"  # f(M) = v_j [M − (1 − β) G(M)]: the surcharge slides back over the flights
 
 
+class SpillDispersion(StrEnum):
+    """Where the flight spill is applied (§3.5, "Not in the model" decision rule; docs/dem.md).
+
+    ``none``: between the cells of the grid (the continuum closure). ``compartment``: between
+    flight compartments of one pitch in the chain frame, one-sided (a dispersion
+    D ≈ p_f (1 − β) v_j / 2 behind the flights, nothing ahead of them); finite volumes only.
+    """
+
+    NONE = "none"
+    COMPARTMENT = "compartment"
+
+
 class LumpModel(StrEnum):
     """Lump-coal area model (§5)."""
 

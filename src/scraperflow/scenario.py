@@ -36,6 +36,7 @@ from scraperflow.params import (
     ParameterSet,
     Scheme,
     ShearerDirection,
+    SpillDispersion,
     TailWheelModel,
     TransportModel,
 )
@@ -173,6 +174,11 @@ class Coal(_Section):
     spill_transition_kg_per_m: float | None = Field(
         None, ge=0, le=600, description="delta, width of the spill onset (flight_spill; default "
                                         f"{DEFAULT_TRANSITION_RATIO:.3f} rho_b b_p h_f, DEM calibration)")
+    spill_dispersion: SpillDispersion = Field(
+        SpillDispersion.NONE, strict=False,
+        description="none (spill between grid cells) or compartment (between flight compartments of the 1 m "
+                    "pitch the law was fitted on: one-sided dispersion p_f (1 - beta) v_j / 2; flight_spill, "
+                    "finite volumes at CFL 1 only, refused by the fast evaluators; docs/dem.md)")
 
     @model_validator(mode="before")
     @classmethod
@@ -529,6 +535,14 @@ class Scenario(_Section):
             raise ValueError("shearer.drum_spacing_m|must be smaller than face.length_m")
         if self.face.snake_length_m > self.face.length_m:
             raise ValueError("face.snake_length_m|must not exceed face.length_m")
+        if self.coal.spill_dispersion is SpillDispersion.COMPARTMENT:
+            if self.coal.transport_model is not TransportModel.FLIGHT_SPILL:
+                raise ValueError("coal.spill_dispersion|\"compartment\" applies the flight spill between "
+                                 "compartments; it needs coal.transport_model = \"flight_spill\"")
+            n_p = 1.0 / self.numerics.grid_dx_m
+            if abs(n_p - round(n_p)) > 1e-9 or self.numerics.cfl_number != 1.0:
+                raise ValueError("coal.spill_dispersion|\"compartment\" needs numerics.cfl_number = 1 and a "
+                                 "numerics.grid_dx_m [m] that divides the 1 m flight pitch")
         return self
 
 

@@ -92,6 +92,8 @@ def closure(cut: CutParams) -> FlightSpill:
 
 def check_supported(cut: CutParams, p: MechParams) -> None:
     """Refuse, by name, the settings front tracking cannot honour (the finite volumes do)."""
+    if cut.flight_spill is not None and cut.flight_spill.dispersion != "none":  # issue 22
+        raise UnsupportedSettingError("coal.spill_dispersion", "front tracking is non-dispersive; use the finite volumes")
     if cut.loss_per_m > 0:
         raise UnsupportedSettingError(
             "coal.loss_coefficient_per_m", "front tracking is exact only without loss (states decay between fronts); "

@@ -28,12 +28,13 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from scraperflow.coalflow.compartments import Compartments
 from scraperflow.coalflow.deposit import deposit_weights
 from scraperflow.coalflow.grid import Grid
 from scraperflow.coalflow.source import DrumSource
 from scraperflow.coalflow.transport import FlightSpill
 from scraperflow.errors import CflError, InfeasibleSpeedError, UnsupportedSettingError
-from scraperflow.params import Scheme
+from scraperflow.params import Scheme, SpillDispersion
 
 SCHEMES = tuple(Scheme)
 
@@ -312,7 +313,7 @@ def _spill_loss(spill: _Spill, m_star: np.ndarray, k_dt_vj: float, work: np.ndar
 
 
 def _spill_block(grid: Grid, m: np.ndarray, spill: _Spill, courant: float, k_dt_vj: float, dep_rows, dep_idx,
-                 dep_mass, n_steps: int):
+                 dep_mass, n_steps: int, compartments: Compartments | None = None, step0: int = 0):
     """B steps of the flight-spill upwind scheme (§3.5), each vectorised over the cells.
 
     Returns the states after each step (B, N) and per-step inflow, delivered and lost mass.
@@ -323,6 +324,11 @@ def _spill_block(grid: Grid, m: np.ndarray, spill: _Spill, courant: float, k_dt_
     C = 1: M*_i = M_{i−1} + (1 − β)[G(M_i) − G(M_{i−1})] (exact shift plus spill correction);
     C < 1: M*_i = M_i − C (φ_i − φ_{i−1}). Loss M** = M* e^{−k_d Δt v_c(M*)}, then the deposits.
     Per step Σ M^{n+1} Δx = Σ M^n Δx − C Δx φ_{N−1} − lost + Σ_d m_d^n (mass identity §3.3a).
+
+    With ``compartments`` (``coal.spill_dispersion = "compartment"``) the spill moves between
+    flight compartments instead of cells (:mod:`scraperflow.coalflow.compartments`), then the
+    chain transport: C = 1 the exact shift, C < 1 (the shortened last step only) upwind at C;
+    ``step0`` is the number of full steps before the block (the compartment phase).
     """
     n = grid.n_cells
     dx = grid.dx_m
@@ -341,14 +347,25 @@ def _spill_block(grid: Grid, m: np.ndarray, spill: _Spill, courant: float, k_dt_
     shift = courant == 1.0
     for j in range(b):
         new = states[j]
-        spill(m, g)
-        if shift:
+        if compartments is not None:
+            ms = compartments.transfer(m, step0 + j, courant)
+            if shift:
+                out_cell = ms[-1]
+                new[1:] = ms[:-1]
+                new[0] = 0.0
+            else:
+                out_cell = courant * ms[-1]
+                new[1:] = ms[1:] - courant * (ms[1:] - ms[:-1])
+                new[0] = (1.0 - courant) * ms[0]
+        elif shift:
+            spill(m, g)
             out_cell = m[-1] - c1 * g[-1]
             np.subtract(g[1:], g[:-1], out=new[1:])
             new[1:] *= c1
             new[1:] += m[:-1]
             new[0] = c1 * g[0]
         else:
+            spill(m, g)
             phi = np.multiply(g, -c1, out=g)
             phi += m  # φ = M − (1 − β) G
             out_cell = courant * phi[-1]
@@ -375,7 +392,8 @@ def step_speed_m_per_s(speed_m_per_s: float, closure: FlightSpill | None) -> flo
     closure runs as the constant ratio at β v_j, a nonlinear one on the fastest characteristic v_j.
     """
     v = float(speed_m_per_s)
-    if closure is not None and closure.is_linear:
+    if (closure is not None and closure.is_linear
+            and getattr(closure, "dispersion", SpillDispersion.NONE) is SpillDispersion.NONE):
         return closure.surcharge_speed_ratio * v
     return v
 
@@ -411,7 +429,11 @@ def simulate_flow(
     closure : FlightSpill, optional
         The flight-spill flux f(M) = v_j [M − (1 − β) G(M)] (§3.5). A linear closure (β = 1, or
         M* = δ = 0) runs as the constant ratio with v_c = β v_j, through the same code as
-        ``closure=None``, so the two agree bit for bit (V20).
+        ``closure=None``, so the two agree bit for bit (V20). With ``closure.dispersion =
+        "compartment"`` the spill moves between flight compartments of ``closure.flight_pitch_m``
+        (a whole number of cells) in the chain frame, one-sided (:mod:`scraperflow.coalflow.compartments`);
+        CFL 1 only, and a linear closure then keeps the chain-speed step. Each call starts with a
+        flight at ``closure.flight_origin_m``.
     cfl : float
         Courant number C = v Δt/Δx in (0, 1] [-], v = v_c (constant ratio) or v_j (flight spill,
         the fastest characteristic); 1 gives the exact shift (plus the spill correction).
@@ -461,7 +483,17 @@ def simulate_flow(
         raise ValueError(f"t_end_s [s] must be finite and > 0, got {t_end_s}")
     if loss_per_m < 0:
         raise ValueError("loss_per_m [1/m] must be >= 0")
-    if closure is not None:
+    compartments = None
+    if closure is not None and getattr(closure, "dispersion", SpillDispersion.NONE) is SpillDispersion.COMPARTMENT:
+        if cfl != 1.0:
+            raise UnsupportedSettingError(
+                "numerics.cfl_number", f"[-]: coal.spill_dispersion = \"compartment\" runs at CFL 1 (the cells move "
+                f"with the chain, the compartments are whole cells), got {cfl}")
+        if scheme is not Scheme.UPWIND:
+            raise UnsupportedSettingError("numerics.scheme", "coal.spill_dispersion = \"compartment\" runs the "
+                                                             "upwind scheme")
+        compartments = Compartments(grid, closure)
+    elif closure is not None:
         if closure.is_linear:  # the constant-ratio model at v_c = β v_j: the same code path (V20)
             v = step_speed_m_per_s(v, closure)
             closure = None
@@ -503,7 +535,8 @@ def simulate_flow(
         rows, idx, mass = _deposits(grid, v, sources, t0, dts, characteristic=exact_shift)
         t_end_block = (n0 + 1 + np.arange(b)) * dt
         if closure is not None:
-            states, d_in, d_out, d_lost = _spill_block(grid, m, spill, cfl, loss_per_m * v * dt, rows, idx, mass, b)
+            states, d_in, d_out, d_lost = _spill_block(grid, m, spill, cfl, loss_per_m * v * dt, rows, idx, mass, b,
+                                                       compartments, n0)
         elif exact_shift:
             states, d_in, d_out, d_lost = _shift_block(grid, m, r, rows, idx, mass, b)
         else:
@@ -527,7 +560,7 @@ def simulate_flow(
         rows, idx, mass = _deposits(grid, v, sources, t0, dts, characteristic=False)
         if closure is not None:
             st, d_in, d_out, d_lost = _spill_block(grid, m, spill, v * rem / dx, loss_per_m * v * rem,
-                                                   rows, idx, mass, 1)
+                                                   rows, idx, mass, 1, compartments, n_full)
             m, d_in, d_out, d_lost = st[0], d_in[0], d_out[0], d_lost[0]
         else:
             r_tail = math.exp(-loss_per_m * v * rem)

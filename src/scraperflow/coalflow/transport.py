@@ -19,6 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from scraperflow.params import SpillDispersion
+
+#: Flight pitch of the DEM deck the spill law was fitted on [m] (docs/dem.md, "The case").
+DEM_FLIGHT_PITCH_M = 1.0
 
 #: Equal segments of φ_K over the spill onset [M*, M* + δ] (MODEL §3.6 accuracy: measured in
 #: tests/coalflow/test_front_tracking.py, the cycle energy within 1e-4 of the finite volumes).
@@ -37,11 +41,23 @@ class FlightSpill:
         M*, the load the flights carry without spill [kg/m], ≥ 0.
     spill_transition_kg_per_m : float
         δ, width of the spill onset [kg/m], ≥ 0 (0: a kink at M*).
+    dispersion : SpillDispersion
+        ``none`` (the continuum closure) or ``compartment``: the finite volumes apply the spill
+        between flight compartments of ``flight_pitch_m`` in the chain frame
+        (:mod:`scraperflow.coalflow.compartments`); front tracking refuses it.
+    flight_pitch_m : float
+        Flight pitch p_f of the compartments [m] (default: the DEM deck's 1 m, on which the spill
+        law was fitted; not a scenario key).
+    flight_origin_m : float
+        Position of one flight at t = 0 [m] (compartment phase).
     """
 
     surcharge_speed_ratio: float
     flight_held_load_kg_per_m: float
     spill_transition_kg_per_m: float = 0.0
+    dispersion: SpillDispersion = SpillDispersion.NONE
+    flight_pitch_m: float = DEM_FLIGHT_PITCH_M
+    flight_origin_m: float = 0.0
 
     def __post_init__(self):
         b, m, d = self.surcharge_speed_ratio, self.flight_held_load_kg_per_m, self.spill_transition_kg_per_m
@@ -51,6 +67,10 @@ class FlightSpill:
             raise ValueError(f"flight_held_load_kg_per_m M* [kg/m] must be finite and >= 0, got {m}")
         if not (d >= 0.0 and np.isfinite(d)):
             raise ValueError(f"spill_transition_kg_per_m δ [kg/m] must be finite and >= 0, got {d}")
+        object.__setattr__(self, "dispersion", SpillDispersion(self.dispersion))
+        if not (np.isfinite(self.flight_pitch_m) and self.flight_pitch_m > 0 and np.isfinite(self.flight_origin_m)):
+            raise ValueError(f"flight_pitch_m [m] must be finite and > 0 and flight_origin_m [m] finite, got "
+                             f"{self.flight_pitch_m}, {self.flight_origin_m}")
 
     @classmethod
     def constant_ratio(cls, coal_velocity_ratio: float) -> "FlightSpill":

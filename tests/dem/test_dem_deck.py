@@ -49,10 +49,20 @@ def test_timestep_divides_every_interval():
         c = DemCase(particle_radius_m=r)
         dt = c.timestep_s()
         t_r = rayleigh_time_s(0.8 * r, 1430, 1e7, 0.3)
-        assert 0.09 * t_r < dt <= 0.12 * t_r * (1 + 1e-12)
+        assert 0.15 * t_r < dt <= 0.2 * t_r * (1 + 1e-12)  # timestep_factor 0.2, rounded down to divide
         for interval in (c.sensor_interval_s, c.dump_interval_s, c.segment_s, c.duration_s):
             n = interval / dt
             assert abs(n - round(n)) < 1e-6
+
+
+def test_neighbour_settings():
+    """Skin = r_max (the rebuilds are set by the coal falling from the source), checked every step."""
+    for r in (0.14, 0.05):
+        c = DemCase(particle_radius_m=r, duration_s=10.0)
+        lines = deck_text(c).splitlines()
+        assert f"neighbor {1.2 * r:.6g} bin" in lines
+        assert "neigh_modify every 1 delay 0 check yes" in lines
+        assert c.timestep_factor == 0.2
 
 
 def test_case_checks():

@@ -206,7 +206,10 @@ class DemCase:
     materials : Materials
         Contact model parameters.
     timestep_factor : float
-        Time step as a fraction of the Rayleigh time of the smallest sphere [-].
+        Time step as a fraction of the Rayleigh time of the smallest sphere [-]. Default 0.2,
+        the usual upper limit for Hertz contacts (LIGGGHTS' ``fix check/timestep/gran`` reports
+        19.997 % of the Rayleigh time and less than 10 % of the Hertz time on the r = 0.05 m
+        reference point); 0.12 until 0.3 (docs/dem.md, "Campaign wall time").
     seed : int
         Base of the prime seeds (the seeds are the primes above it).
     """
@@ -238,7 +241,7 @@ class DemCase:
     source_bottom_m: float | None = None
     source_speed_m_per_s: float = 1.0
     materials: Materials = field(default_factory=Materials)
-    timestep_factor: float = 0.12
+    timestep_factor: float = 0.2
     seed: int = 15485863
 
     def __post_init__(self) -> None:

@@ -26,6 +26,10 @@ DUMP_COLUMNS = ("id", "type", "x", "y", "z", "vx", "vy", "vz", "radius", "mass")
 PROGRESS_MARK = "SFPROGRESS"
 #: Downward speed above which a particle counts as still falling, not on the conveyor [m/s].
 FALLING_SPEED_M_PER_S = 0.5
+#: Neighbour skin as a fraction of the largest radius [-]. The rebuild rate is set by the coal
+#: falling from the source (≈ 4 m/s): a skin of r_max halves the rebuilds of 0.5 r_max, and the
+#: extra pairs cost less than the builds (docs/dem.md, "Campaign wall time").
+NEIGHBOR_SKIN_FACTOR = 1.0
 CONVEYOR_DEFINITION = ("inside the trough footprint, below the insertion box (z <= source_bottom_m) and not "
                        f"falling (vz >= -{FALLING_SPEED_M_PER_S:g} m/s)")
 
@@ -64,7 +68,7 @@ def deck_text(case: DemCase) -> str:
     seeds = primes_above(case.seed, n_t + 1 + len(plan))
     e_c, e_s = m.coal_youngs_modulus_pa(), m.steel_modulus_pa()
     mass_rest = lambda cc, cs: f"{cc:g} {cs:g} {cs:g} {cs:g}"  # noqa: E731
-    skin = 0.5 * r_max
+    skin = NEIGHBOR_SKIN_FACTOR * r_max
     zbed = case.source_bottom_m
     L_ = [
         f"# scraperflow DEM case '{case.name}' (generated; edit the scenario, not this file)",
@@ -81,7 +85,7 @@ def deck_text(case: DemCase) -> str:
         f"region domain block {xlo:.6g} {xhi:.6g} {ylo:.6g} {yhi:.6g} {zlo:.6g} {zhi:.6g} units box",
         "create_box 2 domain",
         f"neighbor {skin:.6g} bin",
-        "neigh_modify delay 0",
+        "neigh_modify every 1 delay 0 check yes",
     ]
     if m.hard_particles():
         L_.append("hard_particles yes")

@@ -238,3 +238,51 @@ def test_ci_plan_with_liggghts(tmp_path):
     assert "constant_ratio" in rep.tables["H"]
     assert all(r.statistic for r in rep.tables["H"]["constant_ratio"])
     assert [r.status for r in execute(plan, tmp_path)] == ["skipped"] * 6
+
+
+def test_fresh_training_plan_is_new_and_spans_the_heldout_set():
+    """Issue 22: new seeds and new operating points, loads ≈ 120 to ≥ 500 kg/m, v_j 0.5–1.7 m/s, both ways."""
+    fresh, old = load_plan("training-r0.05-fresh"), load_plan("heldout-r0.05")
+    assert fresh.tests_physics and {r.role for r in fresh.runs} == {"training"}
+    used_seeds = {r.case.seed for r in old.runs} | {r.case.seed for p in ("ci", "size-r0.07", "size-r0.04")
+                                                     for r in load_plan(p).runs}
+    assert not used_seeds & {r.case.seed for r in fresh.runs}
+    assert len({r.case.seed for r in fresh.runs}) == len(fresh.runs)
+    point = lambda c: (c.chain_speed_m_per_s, c.haulage_speed_m_per_s, c.direction, c.feed_rate_kg_per_s)  # noqa: E731
+    assert not {point(r.case) for r in old.runs} & {point(r.case) for r in fresh.runs}
+    loads = [r.case.expected_load_kg_per_m() for r in fresh.runs]
+    assert min(loads) <= 150 and max(loads) >= 500
+    speeds = [r.case.chain_speed_m_per_s for r in fresh.runs]
+    assert min(speeds) <= 0.55 and max(speeds) >= 1.7
+    assert {r.case.direction for r in fresh.runs} == {1, -1}
+    assert all(r.case.particle_radius_m == 0.05 and r.case.passage_planes_m() for r in fresh.runs)
+
+
+def test_only_and_training_from_another_campaign(tmp_path, monkeypatch, model_case_folder):
+    """--only runs a subset (no analysis); --training-from calibrates on another campaign's training runs."""
+    import scraperflow.dem.campaign as camp
+
+    monkeypatch.setattr(camp, "liggghts_runner", model_case_folder)
+    plan = tmp_path / "plan.toml"
+    plan.write_text((camp.BUILTIN_PLANS["ci"]).read_text().replace("duration_s = 40.0", "duration_s = 30.0"))
+    train, held = tmp_path / "train", tmp_path / "held"
+    r = CliRunner().invoke(main, ["dem", "campaign", str(plan), "--out", str(train), "--only", "T1,T2,T3"])
+    assert r.exit_code == 0, r.output
+    assert "tasks: 3 run" in r.output and "analysis skipped" in r.output
+    assert sorted(p.name for p in (train / "runs").iterdir()) == ["T1", "T2", "T3"]
+    r = CliRunner().invoke(main, ["dem", "campaign", str(plan), "--out", str(held), "--training-from", str(train)])
+    assert r.exit_code == 0, r.output
+    assert "tasks: 3 run" in r.output  # the held-out run and its two seeds only
+    assert sorted(p.name for p in (held / "runs").iterdir()) == ["H", "H-seed2", "H-seed3"]
+    doc = json.loads((held / "analysis" / "campaign.json").read_text())
+    assert doc["training_folder"] == str(train) and doc["training"] == ["T1", "T2", "T3"]
+    frame = pd.read_csv(held / "analysis" / "protocol.csv", comment="#")
+    assert set(frame.model) == {"constant_ratio", "flight_spill", "flight_spill_compartment"}
+    a = frame[frame.model == "flight_spill"].set_index("statistic").error
+    b = frame[frame.model == "flight_spill_compartment"].set_index("statistic").error
+    assert (a != b).any()  # the compartment variant is a different model, with the same fitted law
+    r = CliRunner().invoke(main, ["dem", "campaign", str(plan), "--out", str(held), "--only", "H,nonesuch"])
+    assert r.exit_code == 2 and "nonesuch" in r.output
+    r = CliRunner().invoke(main, ["dem", "campaign", str(plan), "--out", str(held), "--training-from",
+                                  str(tmp_path)])
+    assert r.exit_code == 2 and "--training-from" in r.output

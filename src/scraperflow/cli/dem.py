@@ -210,10 +210,16 @@ def read_cmd(case_dir: Path, bin_m: float, out: Path | None) -> None:
               help="Flight-spill fit: tracked compartment samples (MODEL §3.5, plateaus a cross-check), or the "
                    "experiment that also fits the training plateaus' mass balance (written to "
                    "OUT/analysis-plateau-constrained/).")
+@click.option("--only", default=None, metavar="NAMES",
+              help="Run only these tasks of the plan (comma-separated names; the analysis is skipped). Two "
+                   "campaigns with disjoint --only share one --out, e.g. one process per core.")
+@click.option("--training-from", "training_from", type=click.Path(path_type=Path), default=None, metavar="DIR",
+              help="Calibrate on the training runs of the finished campaign in DIR (its plan from its "
+                   "campaign-plan.json) instead of this plan's own, which are then neither run nor read.")
 @verbosity_options
-def campaign_cmd(plan, out, executor, scheduler, workers, analyse_only, spill_fit) -> None:
+def campaign_cmd(plan, out, executor, scheduler, workers, analyse_only, spill_fit, only, training_from) -> None:
     """Run a DEM validation campaign PLAN (a TOML plan file or a built-in: ci, heldout-r0.05,
-    size-r0.07, size-r0.04).
+    size-r0.07, size-r0.04, training-r0.05-fresh).
 
     Each run of the plan is one task, published whole when it finishes; a rerun never redoes a
     finished task. Then ξ and the spill law are fitted on the training runs and every held-out
@@ -226,7 +232,27 @@ def campaign_cmd(plan, out, executor, scheduler, workers, analyse_only, spill_fi
     from scraperflow.dem.campaign import execute, load_plan
     from scraperflow.dem.protocol import format_protocol
 
+    import dataclasses
+    import json
+
     p = load_plan(plan)
+    training = None
+    if training_from is not None:
+        marker = Path(training_from) / CAMPAIGN_MARKER
+        if not marker.is_file():
+            raise InputError(f"--training-from: {training_from} is not a campaign folder (no {CAMPAIGN_MARKER})")
+        m = json.loads(marker.read_text())
+        training = (load_plan(m.get("plan_file") or m["plan"]), Path(training_from))
+    run_plan = p
+    if only is not None:
+        names = [n.strip() for n in only.split(",") if n.strip()]
+        unknown = [n for n in names if n not in {r.name for r in p.runs}]
+        if unknown or not names:
+            raise InputError(f"--only: {', '.join(unknown) or '(empty)'} not a task of plan {p.name} "
+                             f"({', '.join(r.name for r in p.runs)})")
+        run_plan = dataclasses.replace(p, runs=tuple(r for r in p.runs if r.name in names))
+    elif training is not None:
+        run_plan = dataclasses.replace(p, runs=tuple(r for r in p.runs if r.role != "training"))
     root = out or (DEFAULT_ROOT / "dem-campaign" / _safe(p.name))
     root = check_out_dir(root, markers=(CAMPAIGN_MARKER,))
     root.mkdir(parents=True, exist_ok=True)
@@ -234,20 +260,23 @@ def campaign_cmd(plan, out, executor, scheduler, workers, analyse_only, spill_fi
     if scheduler is not None:
         executor = "dask"
     echo = _ui.echo
-    echo(f"campaign {p.name}: {len(p.runs)} task(s) -> {root}" + ("" if p.tests_physics else
+    echo(f"campaign {p.name}: {len(run_plan.runs)} task(s) -> {root}" + ("" if p.tests_physics else
                                                                    " (tests the pipeline, not the physics)"))
     t0 = _time.perf_counter()
     records = []
     if not analyse_only:
-        with _ui.Progress(f"campaign {p.name}", len(p.runs), "tasks") as bar:
+        with _ui.Progress(f"campaign {p.name}", len(run_plan.runs), "tasks") as bar:
             def done(rec):
                 bar.advance()
                 _ui.info(f"task {rec.name} ({rec.role}): {rec.status}, {rec.wall_time_s:.1f} s")
 
-            records = execute(p, root, executor=executor, scheduler=scheduler, workers=workers, on_done=done)
+            records = execute(run_plan, root, executor=executor, scheduler=scheduler, workers=workers, on_done=done)
         n_done = sum(r.status == "done" for r in records)
         echo(f"tasks: {n_done} run, {len(records) - n_done} already finished (skipped)")
-    rep = analyse(p, root, spill_fit=spill_fit)
+    if only is not None:
+        echo(f"--only: analysis skipped; campaign wall time {_time.perf_counter() - t0:.1f} s")
+        return
+    rep = analyse(p, root, spill_fit=spill_fit, training=training)
     target = write_report(rep, root, records)
     for line in summary_lines(rep):
         echo(line)

@@ -3,7 +3,12 @@ table of every held-out run for each transport model, with the seed-to-seed nois
 
 * constant ratio: ξ fitted on the training runs (:func:`scraperflow.dem.calibrate.calibrate`);
 * flight spill: (β, M*, δ) fitted from the tracked particles of the training runs
-  (:func:`scraperflow.dem.spill.calibrate_spill`), with the plateau cross-check and d/h_f.
+  (:func:`scraperflow.dem.spill.calibrate_spill`), with the plateau cross-check and d/h_f;
+* flight spill between compartments: the same fitted law with ``spill_dispersion =
+  "compartment"`` (MODEL.md §3.5 decision rule; no parameter of its own).
+
+The training runs are the plan's own, or those of another finished campaign (``training``:
+fresh training runs scored against an existing held-out set).
 
 Held-out runs and seed replicates are never used to choose a model or a parameter. A model the
 solver cannot run yet is reported as not available (a note), not skipped silently.
@@ -12,6 +17,7 @@ solver cannot run yet is reported as not available (a note), not skipped silentl
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -25,8 +31,9 @@ from scraperflow.dem.readers import DemOutputError, DemRun, read_case
 from scraperflow.dem.spill import SpillFitError, calibrate_spill
 from scraperflow.errors import UnsupportedSettingError
 from scraperflow.io import OutputDir, write_csv, write_json
+from scraperflow.params import SpillDispersion
 
-MODELS = ("constant_ratio", "flight_spill")
+MODELS = ("constant_ratio", "flight_spill", "flight_spill_compartment")
 ANALYSIS_DIR = "analysis"
 #: Spill-law fits :func:`analyse` offers, and the folder each writes to: MODEL.md §3.5 (compartment
 #: samples, the plateaus a cross-check) and the experiment with the plateau balances in the fit.
@@ -35,10 +42,12 @@ PIPELINE_ONLY_NOTE = ("this plan tests the pipeline, not the physics: its partic
                       "(d/h_f > 1), so the flights cannot hold or spill coal as in the real conveyor")
 
 
-def read_runs(plan: CampaignPlan, root: str | Path) -> dict[str, DemRun]:
-    """The finished case folders of every task (error naming the first unfinished task)."""
+def read_runs(plan: CampaignPlan, root: str | Path, roles: tuple[str, ...] | None = None) -> dict[str, DemRun]:
+    """The finished case folders of every task (of ``roles``, default all; error naming the first unfinished task)."""
     root, out = Path(root), {}
     for r in plan.runs:
+        if roles is not None and r.role not in roles:
+            continue
         folder = root / RUNS_DIR / r.name
         if not (folder / TASK_FILE).is_file():
             raise CampaignError(f"task {r.name} of plan {plan.name} has not finished ({folder}); run the campaign first")
@@ -49,17 +58,25 @@ def read_runs(plan: CampaignPlan, root: str | Path) -> dict[str, DemRun]:
     return out
 
 
-def analyse(plan: CampaignPlan, root: str | Path, spill_fit: str = "compartments") -> CampaignReport:
-    """Calibrate on the training runs and score the held-out runs by the protocol (both models).
+def analyse(plan: CampaignPlan, root: str | Path, spill_fit: str = "compartments",
+            training: tuple[CampaignPlan, str | Path] | None = None) -> CampaignReport:
+    """Calibrate on the training runs and score the held-out runs by the protocol (every model).
 
     ``spill_fit`` (a key of :data:`SPILL_FITS`) chooses the flight-spill fit: "compartments"
     (MODEL.md §3.5) or "plateau-constrained" (:func:`scraperflow.dem.spill.calibrate_spill` with
-    ``plateau_constraint=True``).
+    ``plateau_constraint=True``). ``training`` = (plan, folder) of another finished campaign
+    whose training runs calibrate the models instead of this plan's own (which are then not read).
     """
     if spill_fit not in SPILL_FITS:
         raise CampaignError(f"spill fit {spill_fit!r}: one of {', '.join(SPILL_FITS)}")
-    runs = read_runs(plan, root)
-    train = [runs[r.name] for r in plan.by_role("training")]
+    if training is None:
+        runs = read_runs(plan, root)
+        train_plan, train_runs = plan, runs
+    else:
+        runs = read_runs(plan, root, roles=("held-out", "seed-replicate"))
+        train_plan = training[0]
+        train_runs = read_runs(train_plan, training[1], roles=("training",))
+    train = [train_runs[r.name] for r in train_plan.by_role("training")]
     held = plan.by_role("held-out")
     notes: list[str] = []
     if not plan.tests_physics:
@@ -77,6 +94,7 @@ def analyse(plan: CampaignPlan, root: str | Path, spill_fit: str = "compartments
         spill = calibrate_spill(train, plateaus_kg_per_m=plateaus,
                                 plateau_constraint=spill_fit == "plateau-constrained")
         closures["flight_spill"] = spill.closure
+        closures["flight_spill_compartment"] = replace(spill.closure, dispersion=SpillDispersion.COMPARTMENT)
     except SpillFitError as err:
         notes.append(f"flight_spill: no spill-law fit ({err})")
     floor, floor_of = None, None
@@ -104,12 +122,13 @@ def analyse(plan: CampaignPlan, root: str | Path, spill_fit: str = "compartments
             tables[h.name][model] = judge(e, floor)
     payload = {
         "plan": plan.name, "plan_file": plan.source, "tests_physics": plan.tests_physics, "spill_fit": spill_fit,
-        "training": [r.name for r in plan.by_role("training")], "held_out": [r.name for r in held],
+        "training": [r.name for r in train_plan.by_role("training")], "held_out": [r.name for r in held],
+        "training_plan": train_plan.name, "training_folder": str(training[1]) if training else str(root),
         "calibration_constant_ratio": cal.to_dict(),
         "calibration_flight_spill": spill.to_dict() if spill is not None else None,
         "noise_floor": {"case": floor_of, "values": floor},
         "diameter_over_flight_height": {r.name: 2 * r.case.particle_radius_m / r.case.flight_height_m
-                                        for r in plan.runs},
+                                        for r in (*train_plan.by_role("training"), *plan.runs)},
         "protocol": {h: {m: [row.to_dict() for row in rows] for m, rows in t.items()} for h, t in tables.items()},
         "notes": notes,
     }

@@ -1,6 +1,6 @@
 """A DEM validation campaign: a plan of runs, each run one task, restartable, serial or on Dask.
 
-A plan (TOML; four ship with the package, :data:`BUILTIN_PLANS`) lists runs by name with their
+A plan (TOML; five ship with the package, :data:`BUILTIN_PLANS`) lists runs by name with their
 role — ``training`` (fits ξ and the spill law), ``held-out`` (scored by the protocol, never
 used to choose a model or a parameter) or ``seed-replicate`` (a held-out run repeated with
 another seed: the noise floor) — and their case: operating point, particle radius, seed and any
@@ -36,7 +36,8 @@ from scraperflow.io import write_json
 
 ROLES = ("training", "held-out", "seed-replicate")
 PLAN_DIR = Path(__file__).with_name("plans")
-BUILTIN_PLANS = {name: PLAN_DIR / f"{name}.toml" for name in ("ci", "heldout-r0.05", "size-r0.07", "size-r0.04")}
+BUILTIN_PLANS = {name: PLAN_DIR / f"{name}.toml" for name in ("ci", "heldout-r0.05", "size-r0.07", "size-r0.04",
+                                                                  "training-r0.05-fresh")}
 TASK_FILE = "task.json"
 RUNS_DIR = "runs"
 

@@ -40,6 +40,7 @@ from scraperflow.dem.protocol import first_crossing_s
 from scraperflow.dem.readers import DemRun, MassBalance
 from scraperflow.dem.results import Plateau, SensorArrival, SpeedRatio
 from scraperflow.errors import UnsupportedSettingError
+from scraperflow.params import SpillDispersion
 from scraperflow.validate import ComparisonStats, compare_samples
 
 SERIES_UNITS = {"total_coal_quantity": "kg", "spatial_distribution": "kg/m", "temporal_variation": "kg"}
@@ -237,6 +238,11 @@ def model_field(case: DemCase, closure: FlightSpill | float, plan: SamplingPlan 
                 "dispersion_m2_per_s", "[m²/s]: the dispersion diagnostic applies to the constant-ratio "
                 "field only, not to the flight-spill closure")
         xi = closure.surcharge_speed_ratio
+        if closure.dispersion is SpillDispersion.COMPARTMENT:  # the deck's flights, where they are at t − τ
+            p = case.flight_spacing_m
+            delay = case.landing_delay_s() if plan.landing_delay else 0.0
+            closure = replace(closure, flight_pitch_m=p,
+                              flight_origin_m=(case.length_m - 0.5 * p + case.chain_speed_m_per_s * delay) % p)
         res = simulate_flow(grid, case.chain_speed_m_per_s, model_sources(case), case.duration_s,
                             cfl=1.0, frame_interval_s=1e-12, closure=closure)
     else:

@@ -42,6 +42,20 @@ def main(out: str, analysis: str = "analysis") -> None:
         for run, chk in s.get("plateau_check", {}).items():
             print(f"  plateau check {Path(run).name}: q_DEM {chk['plateau_kg_per_m']:.1f} kg/m, ξ_plateau "
                   f"{chk['xi_plateau']:.4f}, ξ(q_DEM) {chk['xi_fit']:.4f}")
+    st = camp.get("spill_speed_test")
+    if st:
+        ci = st["intervals_95"]
+        print(f"95 % intervals ({st['n_boot']} block-bootstrap draws, blocks of {st['block_frames']} frame pairs): "
+              f"β {ci['beta'][0]:.3f}–{ci['beta'][1]:.3f}, M* {ci['held_load'][0]:.1f}–{ci['held_load'][1]:.1f} kg/m, "
+              f"δ {ci['transition'][0]:.1f}–{ci['transition'][1]:.1f} kg/m")
+        print(f"β against chain speed: dβ/dv_j = {st['beta_slope_per_m_per_s']:+.4f} s/m (95 % {ci['slope'][0]:+.4f} "
+              f"to {ci['slope'][1]:+.4f}, p = {st['p_value']:.3f}, v_ref {st['reference_speed_m_per_s']:.2f} m/s); "
+              + ("demanded" if st["demanded"] else "not demanded"))
+        print("\n| run | v_j [m/s] | samples | loads [kg/m] | β (M*, δ pooled) | 95 % |\n|---|---|---|---|---|---|")
+        for name, r in st["per_run"].items():
+            lo, hi = r["load_range_kg_per_m"]
+            print(f"| {name} | {r['chain_speed_m_per_s']:.2f} | {r['n_samples']} | {lo:.0f}–{hi:.0f} | {r['beta']:.3f} | "
+                  f"{r['beta_95'][0]:.3f}–{r['beta_95'][1]:.3f} |")
     for note in camp.get("notes", []):
         print(f"note: {note}")
     for run, sub in frame.groupby("run", sort=False):

@@ -192,3 +192,36 @@ def test_a_fit_without_loads_beyond_the_onset_is_flagged():
 
     fit = SpillFit(FlightSpill(0.7, 0.0, 500.0), 1.0, 100, (50.0, 480.0), 0.0, samples_beyond_onset=0)
     assert not fit.identified and fit.to_dict()["identified"] is False
+
+
+def _speed_samples(beta_of_v, speeds, seed=3, n=400):
+    """Synthetic compartment samples g = v (1 − β(v)) G(M) + noise at each chain speed."""
+    from scraperflow.dem.spill import SpillSamples
+
+    rng = np.random.default_rng(seed)
+    shape = FlightSpill(0.75, 20.0, 300.0)
+    parts = []
+    for v in speeds:
+        m = rng.uniform(5.0, 560.0, n)
+        g = v * (1.0 - beta_of_v(v)) * shape.spill(m) + rng.normal(0.0, 3.0, n)
+        parts.append(SpillSamples(m, np.maximum(g, 0.0), np.zeros(n), np.full(n, float(v))))
+    return parts
+
+
+def test_speed_test_finds_a_chain_speed_dependence_only_when_there_is_one():
+    from scraperflow.dem.spill import spill_speed_test
+
+    speeds = [0.55, 0.9, 1.3, 1.7]
+    names = [f"v{v}" for v in speeds]
+    flat = spill_speed_test(_speed_samples(lambda v: 0.75, speeds), names, [40] * 4, n_boot=60)
+    assert not flat.demanded and flat.intervals["slope"][0] < 0.0 < flat.intervals["slope"][1]
+    assert flat.closure.surcharge_speed_ratio == pytest.approx(0.75, abs=0.01)
+    lo, hi = flat.intervals["beta"]
+    assert lo < 0.75 < hi
+    for r in flat.per_run.values():
+        assert r["beta"] == pytest.approx(0.75, abs=0.02)
+    slope = spill_speed_test(_speed_samples(lambda v: 0.68 + 0.08 * v, speeds), names, [40] * 4, n_boot=60)
+    assert slope.demanded and slope.p_value < 0.05
+    assert slope.slope_per_m_per_s == pytest.approx(0.08, abs=0.015)
+    with pytest.raises(SpillFitError, match="two chain speeds"):
+        spill_speed_test(_speed_samples(lambda v: 0.75, [1.0, 1.0]), ["a", "b"], [40, 40], n_boot=10)

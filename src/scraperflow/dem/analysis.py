@@ -28,7 +28,7 @@ from scraperflow.dem.campaign import RUNS_DIR, CampaignError, CampaignPlan, Camp
 from scraperflow.dem.observe import dem_observation, model_observation, protocol_context, seed_noise_floor
 from scraperflow.dem.protocol import judge, plateau_of, protocol_errors
 from scraperflow.dem.readers import DemOutputError, DemRun, read_case
-from scraperflow.dem.spill import SpillFitError, calibrate_spill
+from scraperflow.dem.spill import SpillFitError, calibrate_spill, run_spill_samples, spill_speed_test
 from scraperflow.errors import UnsupportedSettingError
 from scraperflow.io import OutputDir, write_csv, write_json
 from scraperflow.params import SpillDispersion
@@ -97,6 +97,13 @@ def analyse(plan: CampaignPlan, root: str | Path, spill_fit: str = "compartments
         closures["flight_spill_compartment"] = replace(spill.closure, dispersion=SpillDispersion.COMPARTMENT)
     except SpillFitError as err:
         notes.append(f"flight_spill: no spill-law fit ({err})")
+    speed_test = None
+    if spill is not None and len({r.case.chain_speed_m_per_s for r in train}) >= 2:
+        try:
+            speed_test = spill_speed_test([run_spill_samples(r) for r in train], [r.folder.name for r in train],
+                                          [max(len(r.frames) - 1, 1) for r in train])
+        except SpillFitError as err:
+            notes.append(f"chain-speed test of β: not done ({err})")
     floor, floor_of = None, None
     groups = plan.replicate_groups()
     if groups:
@@ -126,6 +133,7 @@ def analyse(plan: CampaignPlan, root: str | Path, spill_fit: str = "compartments
         "training_plan": train_plan.name, "training_folder": str(training[1]) if training else str(root),
         "calibration_constant_ratio": cal.to_dict(),
         "calibration_flight_spill": spill.to_dict() if spill is not None else None,
+        "spill_speed_test": speed_test.to_dict() if speed_test is not None else None,
         "noise_floor": {"case": floor_of, "values": floor},
         "diameter_over_flight_height": {r.name: 2 * r.case.particle_radius_m / r.case.flight_height_m
                                         for r in (*train_plan.by_role("training"), *plan.runs)},
@@ -174,6 +182,18 @@ def summary_lines(report: CampaignReport) -> list[str]:
         for run, chk in s["plateau_check"].items():
             lines.append(f"  plateau check {Path(run).name}: q_DEM {chk['plateau_kg_per_m']:.1f} kg/m, xi_plateau "
                          f"{chk['xi_plateau']:.4f}, xi(q_DEM) {chk['xi_fit']:.4f}")
+    st = p.get("spill_speed_test")
+    if st:
+        ci = st["intervals_95"]
+        lines.append(f"  95 % intervals (block bootstrap, {st['n_boot']} draws): beta {ci['beta'][0]:.3f}-"
+                     f"{ci['beta'][1]:.3f}, M* {ci['held_load'][0]:.1f}-{ci['held_load'][1]:.1f} kg/m, delta "
+                     f"{ci['transition'][0]:.1f}-{ci['transition'][1]:.1f} kg/m")
+        lines.append(f"  beta against chain speed: d beta/d v_j = {st['beta_slope_per_m_per_s']:+.4f} s/m (95 % "
+                     f"{ci['slope'][0]:+.4f} to {ci['slope'][1]:+.4f}, p = {st['p_value']:.3f}); "
+                     + ("the data demand the dependence" if st["demanded"] else "no dependence demanded"))
+        for name, r in st["per_run"].items():
+            lines.append(f"    {name}: v_j {r['chain_speed_m_per_s']:.2f} m/s, beta {r['beta']:.3f} "
+                         f"({r['beta_95'][0]:.3f}-{r['beta_95'][1]:.3f}), {r['n_samples']} samples")
     dh = sorted(set(round(v, 3) for v in p["diameter_over_flight_height"].values()))
     lines.append(f"d/h_f of the runs: {', '.join(f'{v:g}' for v in dh)}")
     nf = p["noise_floor"]

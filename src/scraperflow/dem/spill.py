@@ -381,3 +381,159 @@ def calibrate_spill(train: list[DemRun], *, plateaus_kg_per_m: dict[str, float] 
                     {str(r.folder): 2.0 * r.case.particle_radius_m / r.case.flight_height_m for r in train}, check,
                     int(np.sum(s.load_kg_per_m > onset * (1 + 1e-9))),
                     plateau_constrained=plateau_constraint, alternative=other)
+
+
+@dataclass(frozen=True)
+class SpeedTest:
+    """Does β depend on the chain speed? The pooled law, per-run β and a linear β(v_j), with
+    block-bootstrap intervals (:func:`spill_speed_test`).
+
+    Attributes
+    ----------
+    closure : FlightSpill
+        The pooled fit (β, M*, δ) of all runs.
+    intervals : dict of str to (float, float)
+        95 % percentile intervals of β [-], M* [kg/m], δ [kg/m] and β1 [s/m].
+    per_run : dict of str to dict
+        Per run: v_j [m/s], samples, β with M* and δ held at the pooled values, its 95 % interval.
+    slope_per_m_per_s : float
+        β1 of β(v_j) = β0 + β1 (v_j − v_ref), M* and δ shared [s/m].
+    intercept : float
+        β0 at ``reference_speed_m_per_s`` [-].
+    reference_speed_m_per_s : float
+        v_ref, the sample-weighted mean chain speed [m/s].
+    p_value : float
+        Two-sided bootstrap p of β1 = 0 [-].
+    n_boot : int
+        Bootstrap draws (blocks of ``block_frames`` frame pairs resampled within each run).
+    block_frames : int
+    demanded : bool
+        Whether the data demand the dependence: the 95 % interval of β1 excludes 0 *and* β
+        changes by more than :data:`MATERIAL_BETA_CHANGE` over the runs' speed range.
+    """
+
+    closure: FlightSpill
+    intervals: dict
+    per_run: dict
+    slope_per_m_per_s: float
+    intercept: float
+    reference_speed_m_per_s: float
+    p_value: float
+    n_boot: int
+    block_frames: int
+    speed_range_m_per_s: tuple[float, float]
+    demanded: bool
+
+    def to_dict(self) -> dict:
+        """JSON-able mapping."""
+        c = self.closure
+        return {"kind": "scraperflow-dem-spill-speed-test", "surcharge_speed_ratio": c.surcharge_speed_ratio,
+                "flight_held_load_kg_per_m": c.flight_held_load_kg_per_m,
+                "spill_transition_kg_per_m": c.spill_transition_kg_per_m,
+                "intervals_95": {k: list(v) for k, v in self.intervals.items()}, "per_run": self.per_run,
+                "beta_slope_per_m_per_s": self.slope_per_m_per_s, "beta_at_reference": self.intercept,
+                "reference_speed_m_per_s": self.reference_speed_m_per_s, "p_value": self.p_value,
+                "n_boot": self.n_boot, "block_frames": self.block_frames,
+                "speed_range_m_per_s": list(self.speed_range_m_per_s), "demanded": self.demanded}
+
+
+#: Change of β over the training speed range below which a chain-speed dependence is immaterial
+#: (about the plateau bound of the protocol: Δξ ≈ (1 − M_e/q) Δβ, 2 % of ξ at the heavy loads) [-].
+MATERIAL_BETA_CHANGE = 0.02
+
+
+def _fit_speed(m, g, v, v_ref, start):
+    """Least squares of g = v (1 − β0 − β1 (v − v_ref)) G(M; M*, δ): (β0, β1, M*, δ)."""
+    m_top = float(np.max(m))
+
+    def resid(p):
+        b0, b1, ms, d = p
+        c = FlightSpill(0.5, max(ms, 0.0), max(d, 0.0))
+        return v * (1.0 - b0 - b1 * (v - v_ref)) * c.spill(m) - g
+
+    res = least_squares(resid, x0=np.array(start, float), bounds=([1e-6, -2.0, 0.0, 0.0], [1.0, 2.0, m_top, m_top]),
+                        x_scale=[0.1, 0.1, 50.0, 50.0])
+    return res.x
+
+
+def _beta_fixed_shape(closure: FlightSpill, s: SpillSamples) -> float:
+    """β of one run with M* and δ of ``closure``: (1 − β) = Σ G g/v / Σ G² (linear least squares)."""
+    G = np.asarray(closure.spill(s.load_kg_per_m), float)
+    den = float(np.sum(G * G))
+    return math.nan if den <= 0 else 1.0 - float(np.sum(G * s.back_flux_kg_per_s / s.chain_speed_m_per_s)) / den
+
+
+def spill_speed_test(parts: list[SpillSamples], names: list[str], frames_per_run: list[int], *, n_boot: int = 400,
+                     block_frames: int = 5, seed: int = 20261224) -> SpeedTest:
+    """Test whether β depends on the chain speed, from the compartment samples of the training runs.
+
+    Parameters
+    ----------
+    parts : list of SpillSamples
+        One per run (:func:`run_spill_samples`), in frame order.
+    names : list of str
+        Run names.
+    frames_per_run : list of int
+        Frame pairs of each run (sets the block length in samples).
+    n_boot : int
+        Bootstrap draws.
+    block_frames : int
+        Block length in frame pairs: samples of neighbouring frames are correlated (the same
+        compartments, 1 s apart), so blocks of consecutive samples are resampled within each run.
+    seed : int
+
+    Notes
+    -----
+    The pooled law (β, M*, δ) and the extended law β(v_j) = β0 + β1 (v_j − v_ref) with shared
+    M*, δ are fitted by least squares of g_k; every draw refits both on a block-bootstrap sample
+    (stratified by run, so the design of speeds is kept). β1 = 0 is rejected when its 95 %
+    percentile interval excludes 0; p is twice the smaller tail share.
+    """
+    if len(parts) < 2 or len({float(p.chain_speed_m_per_s[0]) for p in parts if len(p)}) < 2:
+        raise SpillFitError("a chain-speed test needs training runs at two chain speeds or more")
+    pooled = SpillSamples.concat(parts)
+    m, g, v = pooled.load_kg_per_m, pooled.back_flux_kg_per_s, pooled.chain_speed_m_per_s
+    v_ref = float(np.mean(v))
+    closure, _ = fit_spill(pooled)
+    start = (closure.surcharge_speed_ratio, 0.0, closure.flight_held_load_kg_per_m, closure.spill_transition_kg_per_m)
+    b0, b1, _, _ = _fit_speed(m, g, v, v_ref, start)
+    rng = np.random.default_rng(seed)
+    blocks = []
+    for p, nf in zip(parts, frames_per_run):
+        n = len(p)
+        size = max(1, int(round(block_frames * n / max(nf, 1))))
+        blocks.append((n, size))
+    draws = {"beta": [], "held_load": [], "transition": [], "slope": []}
+    run_draws: list[list[float]] = [[] for _ in parts]
+    for _ in range(n_boot):
+        idx_parts = []
+        for (n, size) in blocks:
+            n_blocks = int(math.ceil(n / size))
+            starts = rng.integers(0, max(n - size, 0) + 1, n_blocks)
+            idx_parts.append(np.concatenate([np.arange(s0, min(s0 + size, n)) for s0 in starts])[:n])
+        sub = [SpillSamples(p.load_kg_per_m[i], p.back_flux_kg_per_s[i], p.forward_flux_kg_per_s[i],
+                            p.chain_speed_m_per_s[i]) for p, i in zip(parts, idx_parts)]
+        cat = SpillSamples.concat(sub)
+        c, _ = fit_spill(cat, start=(closure.surcharge_speed_ratio, closure.flight_held_load_kg_per_m,
+                                     closure.spill_transition_kg_per_m))
+        draws["beta"].append(c.surcharge_speed_ratio)
+        draws["held_load"].append(c.flight_held_load_kg_per_m)
+        draws["transition"].append(c.spill_transition_kg_per_m)
+        x = _fit_speed(cat.load_kg_per_m, cat.back_flux_kg_per_s, cat.chain_speed_m_per_s, v_ref, (b0, b1, *start[2:]))
+        draws["slope"].append(float(x[1]))
+        for k, s in enumerate(sub):
+            run_draws[k].append(_beta_fixed_shape(closure, s))
+    ci = {k: (float(np.nanpercentile(a, 2.5)), float(np.nanpercentile(a, 97.5))) for k, a in draws.items()}
+    slope = np.array(draws["slope"])
+    p_val = float(min(1.0, 2.0 * min(np.mean(slope <= 0.0), np.mean(slope >= 0.0))))
+    per_run = {}
+    for name, p, rd in zip(names, parts, run_draws):
+        per_run[name] = {"chain_speed_m_per_s": float(p.chain_speed_m_per_s[0]) if len(p) else math.nan,
+                         "n_samples": len(p), "beta": _beta_fixed_shape(closure, p),
+                         "beta_95": [float(np.nanpercentile(rd, 2.5)), float(np.nanpercentile(rd, 97.5))],
+                         "load_range_kg_per_m": [float(p.load_kg_per_m.min()), float(p.load_kg_per_m.max())]
+                         if len(p) else [math.nan, math.nan]}
+    vr = (float(np.min(v)), float(np.max(v)))
+    excludes_zero = ci["slope"][0] > 0.0 or ci["slope"][1] < 0.0
+    demanded = bool(excludes_zero and abs(b1) * (vr[1] - vr[0]) > MATERIAL_BETA_CHANGE)
+    return SpeedTest(closure, ci, per_run, float(b1), float(b0), v_ref, p_val, n_boot, block_frames, vr, demanded)

@@ -49,7 +49,9 @@ def main(out: str, analysis: str = "analysis") -> None:
               f"β {ci['beta'][0]:.3f}–{ci['beta'][1]:.3f}, M* {ci['held_load'][0]:.1f}–{ci['held_load'][1]:.1f} kg/m, "
               f"δ {ci['transition'][0]:.1f}–{ci['transition'][1]:.1f} kg/m")
         print(f"β against chain speed: dβ/dv_j = {st['beta_slope_per_m_per_s']:+.4f} s/m (95 % {ci['slope'][0]:+.4f} "
-              f"to {ci['slope'][1]:+.4f}, p = {st['p_value']:.3f}, v_ref {st['reference_speed_m_per_s']:.2f} m/s); "
+              f"to {ci['slope'][1]:+.4f}, p = {st['p_value']:.3f}, v_ref {st['reference_speed_m_per_s']:.2f} m/s); over the "
+              f"runs {st['run_level_slope_per_m_per_s']:+.4f} s/m (95 % {st['run_level_slope_95'][0]:+.4f} to "
+              f"{st['run_level_slope_95'][1]:+.4f}); "
               + ("demanded" if st["demanded"] else "not demanded"))
         print("\n| run | v_j [m/s] | samples | loads [kg/m] | β (M*, δ pooled) | 95 % |\n|---|---|---|---|---|---|")
         for name, r in st["per_run"].items():

@@ -225,3 +225,15 @@ def test_speed_test_finds_a_chain_speed_dependence_only_when_there_is_one():
     assert slope.slope_per_m_per_s == pytest.approx(0.08, abs=0.015)
     with pytest.raises(SpillFitError, match="two chain speeds"):
         spill_speed_test(_speed_samples(lambda v: 0.75, [1.0, 1.0]), ["a", "b"], [40, 40], n_boot=10)
+
+
+def test_speed_test_needs_the_runs_to_agree_not_only_the_samples():
+    """Run-to-run scatter unrelated to speed: the sample bootstrap may see a slope, the runs do not."""
+    from scraperflow.dem.spill import spill_speed_test
+
+    speeds = [0.55, 0.6, 0.9, 1.3, 1.6, 1.7]
+    offsets = dict(zip(speeds, [0.06, -0.02, -0.06, 0.0, 0.03, 0.0]))  # no trend with speed
+    parts = _speed_samples(lambda v: 0.76 + offsets[v], speeds)
+    st = spill_speed_test(parts, [f"v{v}" for v in speeds], [40] * 6, n_boot=60)
+    assert st.run_slope_95[0] < 0.0 < st.run_slope_95[1]
+    assert not st.demanded

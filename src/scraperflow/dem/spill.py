@@ -407,9 +407,14 @@ class SpeedTest:
     n_boot : int
         Bootstrap draws (blocks of ``block_frames`` frame pairs resampled within each run).
     block_frames : int
+    run_slope_per_m_per_s, run_slope_95 : float, (float, float)
+        Slope of the per-run β against v_j (least squares over the runs) and its 95 % t-interval
+        (n_runs − 2 degrees of freedom): the run is the unit of replication of a speed, so this
+        interval carries the run-to-run scatter that the sample bootstrap cannot see.
     demanded : bool
-        Whether the data demand the dependence: the 95 % interval of β1 excludes 0 *and* β
-        changes by more than :data:`MATERIAL_BETA_CHANGE` over the runs' speed range.
+        Whether the data demand the dependence: the 95 % intervals of β1 *and* of the run-level
+        slope exclude 0, with the same sign, *and* β changes by more than
+        :data:`MATERIAL_BETA_CHANGE` over the runs' speed range.
     """
 
     closure: FlightSpill
@@ -422,6 +427,8 @@ class SpeedTest:
     n_boot: int
     block_frames: int
     speed_range_m_per_s: tuple[float, float]
+    run_slope_per_m_per_s: float
+    run_slope_95: tuple[float, float]
     demanded: bool
 
     def to_dict(self) -> dict:
@@ -434,7 +441,9 @@ class SpeedTest:
                 "beta_slope_per_m_per_s": self.slope_per_m_per_s, "beta_at_reference": self.intercept,
                 "reference_speed_m_per_s": self.reference_speed_m_per_s, "p_value": self.p_value,
                 "n_boot": self.n_boot, "block_frames": self.block_frames,
-                "speed_range_m_per_s": list(self.speed_range_m_per_s), "demanded": self.demanded}
+                "speed_range_m_per_s": list(self.speed_range_m_per_s),
+                "run_level_slope_per_m_per_s": self.run_slope_per_m_per_s, "run_level_slope_95": list(self.run_slope_95),
+                "demanded": self.demanded}
 
 
 #: Change of β over the training speed range below which a chain-speed dependence is immaterial
@@ -534,6 +543,19 @@ def spill_speed_test(parts: list[SpillSamples], names: list[str], frames_per_run
                          "load_range_kg_per_m": [float(p.load_kg_per_m.min()), float(p.load_kg_per_m.max())]
                          if len(p) else [math.nan, math.nan]}
     vr = (float(np.min(v)), float(np.max(v)))
-    excludes_zero = ci["slope"][0] > 0.0 or ci["slope"][1] < 0.0
-    demanded = bool(excludes_zero and abs(b1) * (vr[1] - vr[0]) > MATERIAL_BETA_CHANGE)
-    return SpeedTest(closure, ci, per_run, float(b1), float(b0), v_ref, p_val, n_boot, block_frames, vr, demanded)
+    rv = np.array([r["chain_speed_m_per_s"] for r in per_run.values()])
+    rb = np.array([r["beta"] for r in per_run.values()])
+    run_slope, run_ci = math.nan, (math.nan, math.nan)
+    if len(rv) >= 3 and np.ptp(rv) > 0:
+        from scipy.stats import t as student_t
+
+        slope_r, icpt = np.polyfit(rv, rb, 1)
+        resid = rb - (slope_r * rv + icpt)
+        se = math.sqrt(float(np.sum(resid ** 2)) / (len(rv) - 2) / float(np.sum((rv - rv.mean()) ** 2)))
+        half = float(student_t.ppf(0.975, len(rv) - 2)) * se
+        run_slope, run_ci = float(slope_r), (float(slope_r - half), float(slope_r + half))
+    sample_sign = 1 if ci["slope"][0] > 0.0 else -1 if ci["slope"][1] < 0.0 else 0
+    run_sign = 1 if run_ci[0] > 0.0 else -1 if run_ci[1] < 0.0 else 0
+    demanded = bool(sample_sign != 0 and sample_sign == run_sign and abs(b1) * (vr[1] - vr[0]) > MATERIAL_BETA_CHANGE)
+    return SpeedTest(closure, ci, per_run, float(b1), float(b0), v_ref, p_val, n_boot, block_frames, vr, run_slope,
+                     run_ci, demanded)

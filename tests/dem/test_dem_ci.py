@@ -72,11 +72,14 @@ def test_ci_calibrated_model(ci_run):
     for a in cmp.arrival:
         assert abs(a.difference_s) <= DEFAULT_PLAN.series_block_s
     # Table-4 statistics of the calibrated model (coarse particles: ~15 per metre of trough);
-    # measured: total p 0.59 / R 0.98 (2 MPI ranks), 0.59 / 0.97 (serial); sensors R 0.89 / 0.86
+    # measured: total p 0.59 / R 0.98 (2 MPI ranks), 0.59 / 0.97 (serial); sensors R 0.89 / 0.86.
+    # The sensor Spearman has n = 19 (its standard error ≈ 0.06): serially over the three seeds of
+    # the CI plan it was 0.86 / 0.91 / 0.87 with the 0.12 T_R deck and 0.78 / 0.91 / 0.87 with the
+    # 0.2 T_R deck of issue 22 (docs/dem.md), so the bound sits below the seed spread
     st = cmp.stats
     assert st["total_coal_quantity"].ks_test_p_value > 0.2
     assert st["total_coal_quantity"].spearman_r > 0.95
-    assert st["temporal_variation"].spearman_r > 0.8
+    assert st["temporal_variation"].spearman_r > 0.75
     assert st["spatial_distribution"].spearman_r > 0.5
     assert st["total_coal_quantity"].mad < 0.05 * cmp.model.total_kg.max()
     # calibration improves the whole-run fit over the ideal ξ = 1

@@ -190,7 +190,7 @@ def summary_lines(report: CampaignReport) -> list[str]:
                      f"{ci['transition'][0]:.1f}-{ci['transition'][1]:.1f} kg/m")
         lines.append(f"  beta against chain speed: d beta/d v_j = {st['beta_slope_per_m_per_s']:+.4f} s/m (95 % "
                      f"{ci['slope'][0]:+.4f} to {ci['slope'][1]:+.4f}, p = {st['p_value']:.3f}); "
-                     + f"; over the runs {st['run_level_slope_per_m_per_s']:+.4f} s/m (95 % "
+                     + f"over the runs {st['run_level_slope_per_m_per_s']:+.4f} s/m (95 % "
                      f"{st['run_level_slope_95'][0]:+.4f} to {st['run_level_slope_95'][1]:+.4f}): "
                      + ("the data demand the dependence" if st["demanded"] else "no dependence demanded"))
         for name, r in st["per_run"].items():

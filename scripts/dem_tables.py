@@ -26,7 +26,10 @@ def _num(v, unit="") -> str:
 
 def main(out: str, analysis: str = "analysis") -> None:
     root = Path(out) / analysis
-    frame = pd.read_csv(root / "protocol.csv", comment="#")
+    try:
+        frame = pd.read_csv(root / "protocol.csv", comment="#")
+    except pd.errors.EmptyDataError:  # a training-only plan (no held-out run): calibrations only
+        frame = pd.DataFrame(columns=["run", "model", "statistic", "error", "bound", "passed", "floor", "unit"])
     camp = json.loads((root / "campaign.json").read_text())
     models = list(dict.fromkeys(frame.model))
     print(f"spill fit: {camp.get('spill_fit', 'compartments')}")

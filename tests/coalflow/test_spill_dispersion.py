@@ -163,3 +163,20 @@ def test_refusals():
         Scenario(coal={"spill_dispersion": "gaussian"})
     assert Scenario().coal.spill_dispersion is SpillDispersion.NONE
     assert cut_params(Scenario()).flight_spill.dispersion is SpillDispersion.NONE
+
+
+def test_the_pass_and_cycle_models_honour_the_option():
+    """The scenario key reaches the finite volumes of a pass and of a cut cycle (through the closure)."""
+    from scraperflow.cycle.run import simulate_cycle
+    from scraperflow.model import run_pass
+
+    base = {"face": {"length_m": 60.0}, "shearer": {"drum_spacing_m": 12.0}}
+    w = {}
+    for disp in ("none", "compartment"):
+        s = Scenario(**base, coal={"spill_dispersion": disp})
+        r = run_pass(s)
+        assert r.passes[0].flow.closure.dispersion == disp
+        assert np.max(np.abs(r.passes[0].flow.mass_balance_residual_kg)) <= 1e-9 * r.passes[0].flow.inflow_kg[-1]
+        w[disp] = (r.energy_j, simulate_cycle(s, from_empty=True).energy_j)
+    assert w["compartment"][0] != pytest.approx(w["none"][0], rel=1e-6)
+    assert w["compartment"][1] != pytest.approx(w["none"][1], rel=1e-6)

@@ -5,9 +5,10 @@ fast pass is front tracking (MODEL §3.6, :func:`scraperflow.model.evaluate_batc
 closure: the constant ratio (ξ = 1), flight spill with the physical default (the DEM
 calibration: β = 0.749, M* = 0, δ = 382.8 kg/m on the case study) and with an onset that starts
 at a held load (β = 0.8, M* = 83 kg/m, δ = 100 kg/m). The closed forms it replaced took
-0.2–0.45 s; front tracking takes about 0.3 s (constant ratio) and 1–1.9 s (flight spill): the
-goal is met for the constant ratio and missed by 2–4× for flight spill (the fan of K = 16
-segments makes ~200 nodes a pass against ~90).
+0.2–0.45 s; front tracking takes 0.53 s (constant ratio), 1.14 s (flight spill) and 1.48 s (the
+held-load onset), median of 3 on an idle 2-core machine: the goal is met for the constant ratio
+within noise and missed by 2–3× for flight spill (the fan of K = 16 segments makes ~200 nodes a
+pass against ~90).
 
 Run:  python benchmarks/bench_fast_evaluator.py [--repeat 5]
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from enum import StrEnum
 
 import numpy as np
@@ -85,15 +86,19 @@ class ChainSchedule:
     pieces: tuple[ChainSpeedPiece, ...]
     target_speed_m_per_s: tuple[tuple[float, float, float], ...] = ()
 
-    @property
+    @cached_property
     def breakpoints_s(self) -> np.ndarray:
-        """t0 of every piece and the end of the last [s]."""
-        return np.array([p.t0_s for p in self.pieces] + [self.pieces[-1].t1_s])
+        """t0 of every piece and the end of the last [s] (read-only)."""
+        out = np.array([p.t0_s for p in self.pieces] + [self.pieces[-1].t1_s])
+        out.setflags(write=False)
+        return out
 
-    @property
+    @cached_property
     def speeds_m_per_s(self) -> np.ndarray:
-        """v_j of every piece [m/s]."""
-        return np.array([p.chain_speed_m_per_s for p in self.pieces])
+        """v_j of every piece [m/s] (read-only)."""
+        out = np.array([p.chain_speed_m_per_s for p in self.pieces])
+        out.setflags(write=False)
+        return out
 
     def speed_at(self, t_s) -> np.ndarray:
         """v_j(t) [m/s] (a piece holds from its t0 up to its t1; the last piece includes t1)."""
@@ -440,15 +445,17 @@ def _schedule_from_needs(segs, need: np.ndarray, c, s: LoadFollowing) -> ChainSc
     cuts = sorted({t_start, t_end, *(g[0] for g in segs),
                    *(w[1] for w in windows if t_start < w[1] < t_end)})
     seg_ends = np.array([g[1] for g in segs])
-    t_b, v_b = [], []
-    for a, b in zip(cuts[:-1], cuts[1:]):
-        if b - a <= 1e-9:
-            continue
-        mid = 0.5 * (a + b)
-        i = min(int(np.searchsorted(seg_ends, mid)), len(segs) - 1)
-        v = max([need[i]] + [w[2] for w in windows if w[0] <= mid < w[1]])
-        t_b.append((a, b))
-        v_b.append(v)
+    c = np.array(cuts)
+    keep = np.diff(c) > 1e-9
+    lo, hi = c[:-1][keep], c[1:][keep]
+    mid = 0.5 * (lo + hi)
+    own = need[np.minimum(np.searchsorted(seg_ends, mid), len(segs) - 1)]
+    if windows:  # the speed of every earlier loading interval whose coal is still on the conveyor
+        w = np.array(windows)
+        inside = (w[None, :, 0] <= mid[:, None]) & (mid[:, None] < w[None, :, 1])
+        own = np.maximum(own, np.max(np.where(inside, w[None, :, 2], -np.inf), axis=1))
+    t_b = list(zip(lo.tolist(), hi.tolist()))
+    v_b = own.tolist()
     breaks = [t_b[0][0]] + [b for _, b in t_b]
     pieces = lipschitz_envelope_pieces(breaks, v_b, s.chain_acceleration_m_per_s2, s.ramp_piece_s)
     return ChainSchedule(ScheduleKind.LOAD_FOLLOWING, tuple(pieces),

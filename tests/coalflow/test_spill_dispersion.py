@@ -182,3 +182,32 @@ def test_the_pass_and_cycle_models_honour_the_option():
         w[disp] = (r.energy_j, simulate_cycle(s, from_empty=True).energy_j)
     assert w["compartment"][0] != pytest.approx(w["none"][0], rel=1e-6)
     assert w["compartment"][1] != pytest.approx(w["none"][1], rel=1e-6)
+
+
+def test_compartments_continue_across_pieces_of_a_path():
+    """A path split into pieces keeps the flights where the chain took them: a piece cut after a chain
+    travel that is not a whole pitch gives the single piece's load (to round-off); restarting the
+    compartment phase at the cut (the chain travel ignored) does not."""
+    from dataclasses import replace as _replace
+
+    from scraperflow.coalflow.dynamic import FiniteVolumes
+    from scraperflow.coalflow.path import pass_pieces
+
+    s = Scenario(coal={"spill_dispersion": "compartment"})
+    c, p = cut_params(s), mech_params(s)
+    fv = FiniteVolumes(c, p)
+    vq, vj = np.array([0.1]), np.array([1.0])
+    (whole,) = pass_pieces(c, -1, vq, vj)
+    dt = fv.grid.dx_m / vj[0]  # one step at CFL 1
+    t1 = 1402 * dt  # 350.5 m of chain travel: half a pitch past a flight
+    a = _replace(whole, duration_s=np.array([t1]))
+    b = _replace(whole, x_start_m=whole.x_start_m - vq * t1, duration_s=whole.duration_s - t1, t0_s=np.array([t1]),
+                 chain_travel_m=vj * t1)
+    one = fv.piece(fv.empty(1), _replace(whole, duration_s=np.array([t1 + 400 * dt])), assemble=False)
+    b = _replace(b, duration_s=np.array([400 * dt]))
+    two = fv.piece(fv.piece(fv.empty(1), a, assemble=False).end_state, b, assemble=False)
+    m1, m2 = one.end_state[0], two.end_state[0]
+    assert np.max(np.abs(m2 - m1)) <= 1e-9 * m1.max()
+    restarted = fv.piece(fv.piece(fv.empty(1), a, assemble=False).end_state, _replace(b, chain_travel_m=None),
+                         assemble=False)
+    assert np.max(np.abs(restarted.end_state[0] - m1)) > 1e-3 * m1.max()

@@ -242,6 +242,7 @@ class FiniteVolumes:
         for r in range(n):
             m = np.asarray(state[r], dtype=float)
             row_totals = []
+            travel0 = 0.0 if piece.chain_travel_m is None else float(piece.chain_travel_m[r])
             for pc in row_path_pieces(piece, r):
                 if pc.duration_s <= 0:
                     continue
@@ -257,7 +258,8 @@ class FiniteVolumes:
                     stream = _StreamingAssembly(p, grid, pc.direction, pc.chain_speed_m_per_s, shearer_x, bend,
                                                 keep_every=1)
                 obs = self._observer(stream, pc.t0_s)
-                flow = run_piece(pc, c, grid, m, observer=obs, pulsation=c.pulsation)
+                flow = run_piece(pc, c, grid, m, observer=obs, pulsation=c.pulsation,
+                                 chain_travel_m=travel0 + pc.chain_speed_m_per_s * (pc.t0_s - float(piece.t0_s[r])))
                 m = np.maximum(flow.final_kg_per_m, 0.0)  # round-off of the deposits can leave -1e-17
                 cut_kg[r] += float(flow.inflow_kg[-1])
                 out_kg[r] += float(flow.delivered_kg[-1])

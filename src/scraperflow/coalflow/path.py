@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
@@ -32,7 +32,7 @@ from scraperflow.coalflow.grid import Grid
 from scraperflow.coalflow.solver import FlowResult, Observer, simulate_flow
 from scraperflow.coalflow.source import DrumSource, pulsation_amplitude
 from scraperflow.errors import InfeasibleSpeedError, UnsupportedSettingError
-from scraperflow.params import CutParams, TransportModel
+from scraperflow.params import CutParams, SpillDispersion, TransportModel
 
 
 @dataclass(frozen=True)
@@ -145,7 +145,7 @@ def piece_sources(piece: PathPiece, c: CutParams, *, pulsation: bool = False) ->
 
 def run_piece(piece: PathPiece, c: CutParams, grid: Grid, m0_kg_per_m: np.ndarray, *,
               observer: Observer | None = None, pulsation: bool = False,
-              frame_interval_s: float | None = None) -> FlowResult:
+              frame_interval_s: float | None = None, chain_travel_m: float = 0.0) -> FlowResult:
     """Run the finite volumes over one piece from the load ``m0_kg_per_m``.
 
     Parameters
@@ -161,6 +161,10 @@ def run_piece(piece: PathPiece, c: CutParams, grid: Grid, m0_kg_per_m: np.ndarra
         Resolve the vane pulsation (needs Δt ≤ 1/(8 f_p)).
     frame_interval_s : float, optional
         Load-map frames of the solver.
+    chain_travel_m : float
+        Chain travel since the start of the path [m]: the flight compartments of
+        ``coal.spill_dispersion = "compartment"`` continue from where the previous piece left them
+        (their origin moves with the chain).
 
     Returns
     -------
@@ -176,6 +180,9 @@ def run_piece(piece: PathPiece, c: CutParams, grid: Grid, m0_kg_per_m: np.ndarra
     if not (math.isfinite(v_j) and v_j > 0):
         raise InfeasibleSpeedError(f"chain_speed_m_per_min [m/min] must be > 0 (at t = {piece.t0_s:.1f} s)")
     speed, closure, v_step = flow_arguments(c, v_j)
+    cl = closure.get("closure")
+    if cl is not None and chain_travel_m and getattr(cl, "dispersion", None) is SpillDispersion.COMPARTMENT:
+        closure = {"closure": replace(cl, flight_origin_m=(cl.flight_origin_m + chain_travel_m) % cl.flight_pitch_m)}
     sources = piece_sources(piece, c, pulsation=pulsation)
     if pulsation and sources[0].pulsation_amplitude > 0:
         f_p = sources[0].pulsation_frequency_hz
@@ -209,11 +216,13 @@ def drive_pieces(pieces: list[PathPiece], c: CutParams, grid: Grid, m0_kg_per_m:
     """
     m = np.zeros(grid.n_cells) if m0_kg_per_m is None else np.asarray(m0_kg_per_m, dtype=float)
     flows = []
+    travel = 0.0  # chain travel since the path start [m] (the compartment phase)
     for k, pc in enumerate(pieces):
         if pc.duration_s <= 0:
             continue
         obs = observer_for(k, pc) if observer_for is not None else None
-        flow = run_piece(pc, c, grid, m, observer=obs, pulsation=pulsation)
+        flow = run_piece(pc, c, grid, m, observer=obs, pulsation=pulsation, chain_travel_m=travel)
+        travel += pc.chain_speed_m_per_s * pc.duration_s
         m = np.maximum(flow.final_kg_per_m, 0.0)  # round-off of the deposits can leave -1e-17
         flows.append(flow)
     return m, flows
@@ -242,6 +251,9 @@ class Piece:
         empty: the drums load nothing.
     drum_speed_r_per_s : ndarray, shape (n,)
         n [r/s] (the vane pulsation of the finite volumes; NaN when unknown).
+    chain_travel_m : ndarray, shape (n,), optional
+        Chain travel since the start of the path [m] (the flight-compartment phase of the finite
+        volumes with ``coal.spill_dispersion = "compartment"``; default 0).
     """
 
     direction: int
@@ -252,6 +264,7 @@ class Piece:
     t0_s: np.ndarray
     web_knots: tuple = ()
     drum_speed_r_per_s: np.ndarray | None = None
+    chain_travel_m: np.ndarray | None = None
 
     @classmethod
     def of(cls, direction: int, x_start_m, haulage_speed_m_per_s, chain_speed_m_per_s, duration_s, t0_s=0.0,
@@ -276,7 +289,8 @@ class Piece:
         """The piece for a subset of the rows."""
         return Piece(self.direction, self.x_start_m[rows], self.haulage_speed_m_per_s[rows],
                      self.chain_speed_m_per_s[rows], self.duration_s[rows], self.t0_s[rows], self.web_knots,
-                     None if self.drum_speed_r_per_s is None else self.drum_speed_r_per_s[rows])
+                     None if self.drum_speed_r_per_s is None else self.drum_speed_r_per_s[rows],
+                     None if self.chain_travel_m is None else self.chain_travel_m[rows])
 
     def web_fraction(self, shearer_position_m):
         """ω(x_s) [-] from the knots (0 without knots)."""
@@ -362,7 +376,8 @@ def pass_pieces(c: CutParams, direction: int, haulage_speed_m_per_s, chain_speed
     if c.clearance:
         dx = Grid.uniform(L, c.dx_m).dx_m
         run_out = (L + 2.0 * dx) / slowest_coal_speed_m_per_s(c, vj)
-        out.append(Piece.of(direction, L - x0, 0.0 * vq, vj, run_out, t_pass, (), drum_speed_r_per_s))
+        out.append(replace(Piece.of(direction, L - x0, 0.0 * vq, vj, run_out, t_pass, (), drum_speed_r_per_s),
+                           chain_travel_m=np.atleast_1d(vj * t_pass).astype(float)))
     return out
 
 

@@ -29,7 +29,7 @@ slowest v_j) is reported beside it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -317,7 +317,10 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
         m0, m1 = prov.profile(a), prov.profile(b)
         return np.max(np.abs(m1 - m0), axis=1) / np.maximum(np.max(m0, axis=1), 1e-300)
 
+    travel = np.zeros(n)  # chain travel since the first cycle started [m]: the flight-compartment phase
+
     def run(state, assemble: bool, measured: bool):
+        nonlocal travel
         see = on_run(state) if (measured and on_run is not None) else None
         t_now, accs = np.zeros(n), []
         for k, (st, sp, sig) in enumerate(zip(stages, sp_list, dirs)):
@@ -325,6 +328,8 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
                        s_max=np.full(n, -np.inf), shift=np.full(n, -np.inf), cut=np.zeros(n), delivered=np.zeros(n),
                        lost=np.zeros(n), load=np.zeros(n), duration=np.zeros(n), start=prov.mass_kg(state))
             for pc in stage_pieces(st, sp, sig, t_now, n):
+                pc = replace(pc, chain_travel_m=travel.copy())
+                travel = travel + pc.chain_speed_m_per_s * pc.duration_s
                 out = prov.piece(state, pc, assemble=assemble)
                 state = out.end_state
                 real = np.where(pc.duration_s > 0, 0.0, -np.inf)  # a zero-length step adds nothing to the peaks

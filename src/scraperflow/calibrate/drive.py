@@ -1,11 +1,11 @@
 """Driving the dynamic coal-flow model with a logged shearer path (docs/calibration.md).
 
 A logged shearer path is piecewise linear between samples: it may stop and reverse. It is
-cut into :class:`~scraperflow.coalflow.path.PathPiece` s of constant shearer velocity and chain
-speed (full web, ω = 1), and the shared path driver (:func:`scraperflow.coalflow.path.drive_pieces`,
-also used by the cut cycles) runs the finite volumes piece by piece with the scenario's transport
-model (constant ratio or flight spill), the load at the end of one piece being the initial load
-of the next. The load integrals the resistance needs, and the delivered flow at the head, are kept
+cut into pieces of constant shearer velocity and chain speed (full web, ω = 1): a drive log is the
+pieces of the logged path (:class:`~scraperflow.coalflow.path.Piece`), run on the reference load
+provider (:class:`~scraperflow.coalflow.dynamic.FiniteVolumes`, the one the cut cycles use) with the
+scenario's transport model (constant ratio or flight spill), the load at the end of one piece being
+the initial load of the next. The load integrals the resistance needs, and the delivered flow at the head, are kept
 at every step end and interpolated to the log times.
 """
 
@@ -15,8 +15,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from scraperflow.coalflow.dynamic import FiniteVolumes
 from scraperflow.coalflow.grid import Grid
-from scraperflow.coalflow.path import PathPiece, drive_pieces
+from scraperflow.coalflow.path import PathPiece, Piece
 from scraperflow.coalflow.transport import FlightSpill
 from scraperflow.errors import UnsupportedSettingError
 from scraperflow.mechanics import resistance as rz
@@ -220,20 +221,31 @@ def drive_path(pieces: list[PathPiece], c: CutParams, p: MechParams, at_t_s,
         xi = c.coal_velocity_ratio if coal_velocity_ratio is None else float(coal_velocity_ratio)
         c = replace(c, coal_velocity_ratio=xi)
     L = c.length_m
-    grid = Grid.uniform(L, c.dx_m)
-    collectors: dict[int, _Collector] = {}
+    collectors: list[_Collector] = []
 
-    def observer_for(k, pc):
-        collectors[k] = _Collector(p, grid, pc, L, p.snake_length_m, closure)
-        return collectors[k]
+    def observer_for(pc):
+        collectors.append(_Collector(p, fv.grid, pc, L, p.snake_length_m, closure))
+        return collectors[-1]
 
-    _, flows = drive_pieces(pieces, c, grid, observer_for=observer_for)
-    inflow = sum(float(f.inflow_kg[-1]) for f in flows)
-    delivered = sum(float(f.delivered_kg[-1]) for f in flows)
+    # the log is a path: its pieces on the reference provider, the load carried from piece to piece
+    fv = FiniteVolumes(c, p, observer_for=observer_for)
+    state, inflow, delivered, travel = fv.empty(1), 0.0, 0.0, 0.0
+    full_web = ((0.0, 1.0), (L, 1.0))
+    for pp in pieces:
+        if pp.duration_s <= 0:
+            continue
+        moving = pp.velocity_m_per_s != 0.0
+        piece = Piece.of(pp.direction, pp.x0_m, abs(pp.velocity_m_per_s), pp.chain_speed_m_per_s, pp.duration_s,
+                         pp.t0_s, full_web if moving else (), pp.drum_speed_r_per_s)
+        out = fv.piece(state, replace(piece, chain_travel_m=np.array([travel])), assemble=False)
+        state = out.end_state
+        inflow += float(out.cut_kg[0])
+        delivered += float(out.delivered_kg[0])
+        travel += pp.chain_speed_m_per_s * pp.duration_s
     blocks = []
-    for j, k in enumerate(sorted(collectors)):
-        rows = np.concatenate(collectors[k].rows)
-        vj_col = np.full((rows.shape[0], 1), pieces[k].chain_speed_m_per_s)
+    for j, col in enumerate(collectors):
+        rows = np.concatenate(col.rows)
+        vj_col = np.full((rows.shape[0], 1), col.piece.chain_speed_m_per_s)
         blocks.append(np.hstack([rows, vj_col]) if j == 0 else np.hstack([rows, vj_col])[1:])
     data = np.concatenate(blocks)
     t_nodes = data[:, 0]

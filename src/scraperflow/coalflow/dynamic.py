@@ -208,7 +208,10 @@ class FiniteVolumes:
     ----------
     cut, mech : CutParams, MechParams
     observer : callable, optional
-        ``observer(t_s, states)`` on every block of steps, cycle times (e.g. load-map frames).
+        ``observer(t_s, states)`` on every block of steps, path times (e.g. load-map frames).
+    observer_for : callable, optional
+        ``observer_for(path_piece)`` returns an observer ``(t_local_s, states)`` of that finite-volume
+        sub-piece (or None): what a drive log samples (:func:`scraperflow.calibrate.drive.drive_path`).
     keep_detail : bool
         Return every sub-piece's solver result and series (:class:`PieceRun`) in the outcome's ``detail``.
     """
@@ -216,10 +219,10 @@ class FiniteVolumes:
     name = "finite_volumes"
 
     def __init__(self, cut: CutParams, mech: MechParams, *, observer: Callable | None = None,
-                 keep_detail: bool = False):
+                 observer_for: Callable | None = None, keep_detail: bool = False):
         self.cut, self.mech = cut, mech
         self.grid = Grid.uniform(cut.length_m, cut.dx_m)
-        self.observer, self.keep_detail = observer, keep_detail
+        self.observer, self.observer_for, self.keep_detail = observer, observer_for, keep_detail
 
     def empty(self, n: int) -> np.ndarray:
         return np.zeros((n, self.grid.n_cells))
@@ -257,7 +260,7 @@ class FiniteVolumes:
 
                     stream = _StreamingAssembly(p, grid, pc.direction, pc.chain_speed_m_per_s, shearer_x, bend,
                                                 keep_every=1)
-                obs = self._observer(stream, pc.t0_s)
+                obs = self._observer(stream, pc.t0_s, None if self.observer_for is None else self.observer_for(pc))
                 flow = run_piece(pc, c, grid, m, observer=obs, pulsation=c.pulsation,
                                  chain_travel_m=travel0 + pc.chain_speed_m_per_s * (pc.t0_s - float(piece.t0_s[r])))
                 m = np.maximum(flow.final_kg_per_m, 0.0)  # round-off of the deposits can leave -1e-17
@@ -284,13 +287,15 @@ class FiniteVolumes:
                                       totals=tot)
         return PieceOutcome(end, cut_kg, out_kg, lost_kg, peak, assembled, detail if self.keep_detail else None)
 
-    def _observer(self, stream, t0_s: float):
-        if self.observer is None:
-            return stream
+    def _observer(self, stream, t0_s: float, local=None):
+        hooks = [h for h in (stream, local) if h is not None]
+        if self.observer is None and len(hooks) <= 1:
+            return hooks[0] if hooks else None
         outer = self.observer
 
         def obs(t, states):
-            if stream is not None:
-                stream(t, states)
-            outer(np.asarray(t) + t0_s, states)
+            for h in hooks:
+                h(t, states)
+            if outer is not None:
+                outer(np.asarray(t) + t0_s, states)
         return obs

@@ -197,6 +197,37 @@ class PassSummary:
         return np.asarray(getattr(self, name))
 
 
+def constraints_of(p: MechParams, capacity_load_kg_per_m, peak_electrical_power_w, max_chain_tension_n,
+                   drum_rate_kg_per_s, drum_capacity_kg_per_s) -> Constraints:
+    """The four checks of §6.4 from a run's totals: the one place they are built (pass, stage, cycle).
+
+    Parameters
+    ----------
+    p : MechParams
+    capacity_load_kg_per_m : array_like
+        The load g_cap checks [kg/m]: q_σ for a pass from an empty conveyor, the peak load
+        (max over x and t, carried coal included) for a cycle stage; inf or NaN when unbounded.
+    peak_electrical_power_w, max_chain_tension_n : array_like
+        max P_el [W] and max S_max [N].
+    drum_rate_kg_per_s, drum_capacity_kg_per_s : array_like
+        The larger drum's rate and ρ_b V_i(n) [kg/s].
+
+    Notes
+    -----
+    g_cap = q/q_max − 1 (10 when unbounded); g_pow = k max P_el/(N_d P_rated) − 1;
+    g_ten = SF_min max S_max/(n_c λ_u F_b) − 1; g_drum = Q_d/(ρ_b V_i(n)) − 1.
+    """
+    return Constraints(
+        g_cap=checks.g_capacity(capacity_load_kg_per_m, p.trough_capacity_kg_per_m),
+        g_pow=checks.g_power(peak_electrical_power_w, spare_power_coefficient=p.spare_power_coefficient,
+                             drive_count=p.drive_count, drive_rated_power_w=p.drive_rated_power_w),
+        g_ten=checks.g_tension(max_chain_tension_n, safety_factor_min=p.chain_safety_factor_min,
+                               chain_count=p.chain_count, load_share_factor=p.chain_load_share_factor,
+                               breaking_load_n=p.chain_breaking_load_n),
+        g_drum=checks.g_drum(drum_rate_kg_per_s, 1.0, drum_capacity_kg_per_s),
+    )
+
+
 def drum_capacity_kg_per_s(c: CutParams, drum_speed_r_per_s):
     """Drum loading capacity ρ_b V_i(n) [kg/s] (§2.3)."""
     return c.bulk_density_kg_per_m3 * cutting.drum_loading_capacity_m3_per_s(
@@ -241,13 +272,7 @@ def summarise(directions: list[DirectionTotals], c: CutParams, p: MechParams, ha
     drum_rate = rate * max(c.front_share, 1.0 - c.front_share)
     tension = dict(chain_count=p.chain_count, load_share_factor=p.chain_load_share_factor,
                    breaking_load_n=p.chain_breaking_load_n)
-    cons = Constraints(
-        g_cap=checks.g_capacity(steady, p.trough_capacity_kg_per_m),
-        g_pow=checks.g_power(peak_el, spare_power_coefficient=p.spare_power_coefficient, drive_count=p.drive_count,
-                             drive_rated_power_w=p.drive_rated_power_w),
-        g_ten=checks.g_tension(s_max, safety_factor_min=p.chain_safety_factor_min, **tension),
-        g_drum=checks.g_drum(drum_rate, 1.0, drum_cap),
-    )
+    cons = constraints_of(p, steady, peak_el, s_max, drum_rate, drum_cap)
     return PassSummary(
         haulage_speed_m_per_s=v_q, chain_speed_m_per_s=v_j, drum_speed_r_per_s=n_d,
         energy_j=energy, energy_kwh=energy / J_PER_KWH,

@@ -40,7 +40,7 @@ from scraperflow.coalflow.history import slowest_coal_speed_m_per_s, steady_load
 from scraperflow.coalflow.path import LoadProvider, Piece, PieceOutcome
 from scraperflow.cycle.stages import Stage, StageKind, stage_start_times_s
 from scraperflow.params import CutParams, MechParams
-from scraperflow.passmodel import Constraints, drum_capacity_kg_per_s
+from scraperflow.passmodel import Constraints, constraints_of, drum_capacity_kg_per_s
 from scraperflow.units import J_PER_KWH, KG_PER_T
 
 
@@ -388,17 +388,9 @@ def _stage_totals(st: Stage, sp: StageSpeeds, sig: int, a: dict, c: CutParams, p
     # Q̄/(ξ v_j − σ v_q) with the constant ratio, the root of f(q) − σ v_q q = Q̄ with flight spill (§3.3c, §3.5)
     steady = steady_load_behind_shearer_kg_per_m(c, rate, sp.min_chain_speed(n),
                                                  0.0 if idle else sp.haulage_speed_m_per_s, sig)
-    tension = dict(chain_count=p.chain_count, load_share_factor=p.chain_load_share_factor,
-                   breaking_load_n=p.chain_breaking_load_n)
     drum_rate = rate * max(c.front_share, 1.0 - c.front_share)
     drum_cap = np.broadcast_to(drum_capacity_kg_per_s(c, sp.drum_speed_r_per_s), (n,)).astype(float)
-    cons = Constraints(
-        g_cap=checks.g_capacity(a["load"], p.trough_capacity_kg_per_m),
-        g_pow=checks.g_power(a["peak"], spare_power_coefficient=p.spare_power_coefficient, drive_count=p.drive_count,
-                             drive_rated_power_w=p.drive_rated_power_w),
-        g_ten=checks.g_tension(a["s_max"], safety_factor_min=p.chain_safety_factor_min, **tension),
-        g_drum=checks.g_drum(drum_rate, 1.0, drum_cap),
-    )
+    cons = constraints_of(p, a["load"], a["peak"], a["s_max"], drum_rate, drum_cap)
     return StageTotals(name=st.name, kind=st.kind, t0_s=a["t0"], duration_s=a["duration"], coal_cut_kg=a["cut"],
                        delivered_kg=a["delivered"], lost_kg=a["lost"], stored_start_kg=a["start"],
                        stored_end_kg=a["end"], energy_j=a["energy"], no_load_energy_j=a["no_load"],

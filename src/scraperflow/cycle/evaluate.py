@@ -74,18 +74,17 @@ class StageSpeeds:
 
     def min_chain_speed(self, n: int) -> np.ndarray:
         """The slowest chain speed of the stage per candidate [m/s]."""
-        if self.chain_steps is not None:
-            return np.min(self.chain_steps[1], axis=1)
-        if self.chain_pieces is not None:
-            return np.full(n, min(v for _, _, v in self.chain_pieces))
-        return np.broadcast_to(np.asarray(self.chain_speed_m_per_s, dtype=float), (n,))
+        return self._chain_speed_extreme(n, np.min)
 
     def max_chain_speed(self, n: int) -> np.ndarray:
         """The fastest chain speed of the stage per candidate [m/s]."""
+        return self._chain_speed_extreme(n, np.max)
+
+    def _chain_speed_extreme(self, n: int, reduce) -> np.ndarray:
         if self.chain_steps is not None:
-            return np.max(self.chain_steps[1], axis=1)
+            return reduce(self.chain_steps[1], axis=1)
         if self.chain_pieces is not None:
-            return np.full(n, max(v for _, _, v in self.chain_pieces))
+            return np.full(n, reduce([v for _, _, v in self.chain_pieces]))
         return np.broadcast_to(np.asarray(self.chain_speed_m_per_s, dtype=float), (n,))
 
 

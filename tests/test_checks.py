@@ -46,6 +46,10 @@ def _hand(s, v_q_min=SPEEDS[0], v_j_min=SPEEDS[1]):
     L = f.length_m
     rate = v_q * f.web_depth_m * f.mining_height_m * cv.density_kg_per_m3 * f.recovery_rate  # Q̄ [kg/s]
     q = rate / (v_j + v_q)  # steady load, σ = −1 [kg/m]
+    # the g_cap load (the peak outside the loading zone, docs/model.md §6.4): as the one drum reaches the tail its
+    # zone [0, h(t)] shrinks at v_q; along a characteristic through it M = ∫ Q̄/h dτ = (Q̄/v_q) ln(1 + v_q/v_j) at
+    # the zone's edge, whatever h (the zone model exactly; 7.2 % above q here)
+    q_peak = rate / v_q * math.log1p(v_q / v_j)
     h = min(q / (cv.bulk_density_kg_per_m3 * co.pan_inner_width_m), co.pan_height_m)
     gamma = cv.bulk_density_kg_per_m3 * G
     w_e = co.chain_mass_kg_per_m * G * (r.chain_pan_friction * math.cos(a) - math.sin(a))
@@ -59,7 +63,8 @@ def _hand(s, v_q_min=SPEEDS[0], v_j_min=SPEEDS[1]):
                             + r.coal_pan_friction * r.lateral_pressure_coefficient * gamma * h * h)
     f_z = w_e * L + w_c * L + t3 + t_g
     s_max = co.pretension_kn * 1e3 + w_e * L + w_c * L + t3
-    return {"f_z": f_z, "p_el": f_z * v_j / dr.drive_efficiency, "s_max": s_max, "q": q, "rate": rate}
+    return {"f_z": f_z, "p_el": f_z * v_j / dr.drive_efficiency, "s_max": s_max, "q": q, "q_peak": q_peak,
+            "rate": rate}
 
 
 def _pass(s):
@@ -107,10 +112,12 @@ def test_chain_strength_warning_at_its_hand_threshold(side):
 @pytest.mark.parametrize("side", [+1, -1])
 def test_trough_capacity_warning_at_its_hand_threshold(side):
     hand = _hand(_scenario())
-    s = _scenario(conveyor={"trough_capacity_kg_per_m": hand["q"] / (1 + side * MARGIN)})
+    s = _scenario(conveyor={"trough_capacity_kg_per_m": hand["q_peak"] / (1 + side * MARGIN)})
     r = _pass(s)
     assert ("trough_capacity" in [w.code for w in r.warnings]) == (side > 0)
-    assert r.constraints.g_cap == pytest.approx(side * MARGIN, rel=1e-9)
+    assert r.peak_load_kg_per_m == pytest.approx(hand["q_peak"], rel=5e-4)  # the grid at Δx = 0.25 m: 2e-4
+    assert r.constraints.g_cap == pytest.approx(side * MARGIN, abs=6e-4)
+    assert r.steady_load_kg_per_m == pytest.approx(hand["q"], rel=1e-12)  # reported beside it
 
 
 # ------------------------------------------------------------------------------ drum loading
@@ -151,8 +158,10 @@ def test_fast_evaluator_constraints_equal_the_pass_on_every_profile(profile):
                       profile)
     r = _pass(s)
     b = evaluate_batch(s, *(np.array(SPEEDS) / 60.0))
-    for name in ("g_cap", "g_drum"):
-        assert getattr(b.constraints, name)[0] == pytest.approx(getattr(r.constraints, name), rel=1e-12)
+    assert b.constraints.g_drum[0] == pytest.approx(r.constraints.g_drum, rel=1e-12)
+    # g_cap: front tracking's point source at the zone's centroid against the grid's zone deposit: 0.19 % at the
+    # tail, where the zone shrinks (the hand value of the trough test above)
+    assert b.constraints.g_cap[0] + 1 == pytest.approx(r.constraints.g_cap + 1, rel=3e-3)
     # g_pow and g_ten carry the profile's factors (k, η, the split); fast and dynamic agree to V8
     assert b.constraints.g_pow[0] + 1 == pytest.approx(r.constraints.g_pow + 1, rel=1e-3)
     assert b.constraints.g_ten[0] + 1 == pytest.approx(r.constraints.g_ten + 1, rel=1e-3)

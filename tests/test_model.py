@@ -45,12 +45,15 @@ def test_original_point_violates_trough_capacity(original):
     q = (369.97 - (1 - 0.749) * (40 / 60) * m_e) / (0.749 * 40 / 60 + 0.1)
     assert q == pytest.approx(563.87, abs=0.01)
     assert original.steady_load_kg_per_m == pytest.approx(q, rel=2e-5)
-    assert original.constraints.g_cap == pytest.approx(q / 394.149 - 1, rel=1e-4)
-    assert original.peak_load_kg_per_m > original.steady_load_kg_per_m  # parked front drum at the tail
+    # g_cap checks the peak load outside the loading zones (docs/model.md §6.4): higher than q, where the front
+    # drum parks at the tail beside the rear drum's coal (615.4 kg/m)
+    assert original.peak_load_kg_per_m == pytest.approx(615.4, abs=0.2)
+    assert original.constraints.g_cap == pytest.approx(original.peak_load_kg_per_m / 394.149 - 1, rel=1e-4)
     # the constant ratio, ξ = 1: q = Q̄/(v_j + v_q) (§3.3c)
     cr = run_pass(case_study("constant_ratio"))
     assert cr.steady_load_kg_per_m == pytest.approx(482.57, abs=0.01)
-    assert cr.constraints.g_cap == pytest.approx(482.57 / 394.149 - 1, rel=1e-4)
+    assert cr.constraints.g_cap == pytest.approx(cr.peak_load_kg_per_m / 394.149 - 1, rel=1e-4)
+    assert cr.peak_load_kg_per_m > 518.76  # exactly 518.76 (tests/validation/test_v26_trough_peak.py); the grid above
 
 
 def test_energy_rises_with_chain_speed_and_falls_with_haulage_speed():

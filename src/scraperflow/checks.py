@@ -68,7 +68,7 @@ class CheckWarning:
     g: float
 
 
-def check_warnings(*, g_cap, steady_load_kg_per_m, trough_capacity_kg_per_m, g_pow, peak_power_w, mean_power_w,
+def check_warnings(*, g_cap, peak_load_kg_per_m, trough_capacity_kg_per_m, g_pow, peak_power_w, mean_power_w,
                    spare_power_coefficient, installed_power_w, g_ten, max_tension_n, safety_factor,
                    safety_factor_min, g_drum_value, drum_rate_kg_per_s, drum_capacity_kg_per_s):
     """Named warnings for every exceeded limit of one pass (scalars in, list out)."""
@@ -76,8 +76,9 @@ def check_warnings(*, g_cap, steady_load_kg_per_m, trough_capacity_kg_per_m, g_p
     if g_cap > 0:
         out.append(CheckWarning(
             "trough_capacity",
-            f"steady load {steady_load_kg_per_m:.1f} kg/m exceeds the trough capacity {trough_capacity_kg_per_m:.1f} kg/m",
-            float(steady_load_kg_per_m), float(trough_capacity_kg_per_m), "kg/m", float(g_cap)))
+            f"peak load {peak_load_kg_per_m:.1f} kg/m (outside the loading zones) exceeds the trough capacity "
+            f"{trough_capacity_kg_per_m:.1f} kg/m", float(peak_load_kg_per_m), float(trough_capacity_kg_per_m), "kg/m",
+            float(g_cap)))
     if g_pow > 0:
         out.append(CheckWarning(
             "installed_power",

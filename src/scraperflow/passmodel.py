@@ -150,10 +150,11 @@ class Constraints:
 class PassSummary:
     """Per-candidate results of a pass (float64 arrays of shape (n,)), SI units.
 
-    ``steady_load_kg_per_m`` is the steady load behind the shearer q_σ that the capacity check of a
-    pass uses (§6.4), of the scenario's transport model (§3.3c, §3.5). ``peak_load_kg_per_m`` is the
-    largest load anywhere at any time of the pass, max over x and t of M (the parked-drum transients at
-    the face ends included), reported beside it (docs/model.md §6.4). Entries are NaN (and g_cap = 10)
+    ``peak_load_kg_per_m`` is the load the capacity check g_cap uses in every command (docs/model.md
+    §6.4): the largest load outside the loading zones of the cutting drums, max over t and over x
+    outside [x_d − w/2, x_d + w/2] (the face-end transients of parked drums included).
+    ``steady_load_kg_per_m`` is the steady load behind the shearer q_σ of the scenario's transport
+    model (§3.3c, §3.5), reported beside it (peak ≥ q_σ from an empty conveyor). Entries are NaN (and g_cap = 10)
     where cutting with the chain and the load behind the shearer grows without bound (ξ v_j ≤ v_q;
     flight spill: β v_j ≤ v_q once the flights spill).
     For ``shearer.direction = "both"`` the energies are the mean of the two directions (one pass
@@ -248,11 +249,12 @@ def summarise(directions: list[DirectionTotals], c: CutParams, p: MechParams, ha
     haulage_speed_m_per_s, chain_speed_m_per_s, drum_speed_r_per_s, mean_rate_kg_per_s : ndarray, shape (n,)
         v_q [m/s], v_j [m/s], n [r/s], Q̄ [kg/s].
     peak_load_kg_per_m : ndarray, shape (n,)
-        max over x and t of M over every direction [kg/m] (reported; NaN where the load is unbounded).
+        The largest load outside the loading zones over every direction [kg/m] (the provider's
+        ``PieceOutcome.peak_load_kg_per_m``; g_cap checks it).
 
     Notes
     -----
-    g_cap = q_σ/q_max − 1 (10 when unbounded); g_pow = k max P_el/(N_d P_rated) − 1;
+    g_cap = q_peak/q_max − 1 (10 when unbounded: no steady load behind the shearer); g_pow = k max P_el/(N_d P_rated) − 1;
     g_ten = SF_min max S_max/(n_c λ_u F_b) − 1; g_drum = max_d Q_d/(ρ_b V_i(n)) − 1.
     """
     v_q, v_j, n_d, rate = (np.asarray(a, dtype=float) for a in (haulage_speed_m_per_s, chain_speed_m_per_s,
@@ -272,7 +274,7 @@ def summarise(directions: list[DirectionTotals], c: CutParams, p: MechParams, ha
     drum_rate = rate * max(c.front_share, 1.0 - c.front_share)
     tension = dict(chain_count=p.chain_count, load_share_factor=p.chain_load_share_factor,
                    breaking_load_n=p.chain_breaking_load_n)
-    cons = constraints_of(p, steady, peak_el, s_max, drum_rate, drum_cap)
+    cons = constraints_of(p, np.where(np.isfinite(steady), peak_load, np.inf), peak_el, s_max, drum_rate, drum_cap)
     return PassSummary(
         haulage_speed_m_per_s=v_q, chain_speed_m_per_s=v_j, drum_speed_r_per_s=n_d,
         energy_j=energy, energy_kwh=energy / J_PER_KWH,
@@ -293,7 +295,7 @@ def warnings_of(summary: PassSummary, p: MechParams, i: int = 0) -> list[checks.
 
     g = summary.constraints
     out = checks.check_warnings(
-        g_cap=at(g.g_cap), steady_load_kg_per_m=at(summary.steady_load_kg_per_m),
+        g_cap=at(g.g_cap), peak_load_kg_per_m=at(summary.peak_load_kg_per_m),
         trough_capacity_kg_per_m=p.trough_capacity_kg_per_m, g_pow=at(g.g_pow),
         peak_power_w=at(summary.peak_electrical_power_w), mean_power_w=at(summary.mean_power_w) / p.energy_factor,
         spare_power_coefficient=p.spare_power_coefficient, installed_power_w=p.drive_count * p.drive_rated_power_w,

@@ -62,9 +62,13 @@ def test_load_state(scenario, replayed):
     assert mid.coal_on_conveyor_t == pytest.approx(float(np.sum(mid.load_kg_per_m) * dx) / 1e3, rel=0.02)
     assert mid.trough_utilisation_pct == pytest.approx(100 * mid.load_kg_per_m.max() / adv.p.trough_capacity_kg_per_m)
     assert mid.trough_utilisation_pct > 0
-    # the case study overfills its trough (the paper's speeds): the same g_cap as simulate, and its warning
+    # the case study overfills its trough (the paper's speeds): the one g_cap (the peak load outside the loading
+    # zones, docs/model.md §6.4) of the last step, mid-pass the steady load behind the shearer, and its warning;
+    # the pass's own peak comes at its end, where the front drum parks at the tail
     ref = run_pass(scenario)
-    assert mid.constraints["g_cap"] == pytest.approx(ref.constraints.g_cap, rel=1e-3)
+    q_max = adv.p.trough_capacity_kg_per_m
+    assert mid.constraints["g_cap"] == pytest.approx(ref.steady_load_kg_per_m / q_max - 1, rel=1e-3)
+    assert mid.constraints["g_cap"] < ref.constraints.g_cap
     assert any("trough capacity" in w for w in mid.warnings)
     assert mid.grid_m.size == 340 and mid.load_kg_per_m.shape == mid.grid_m.shape
 

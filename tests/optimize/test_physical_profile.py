@@ -48,8 +48,10 @@ def test_physical_front_respects_the_trough_capacity_and_is_plausible(physical):
     ref = fast.evaluate_batch(sc, *(res.front.x.T / 60.0))
     q_max = mech_params(sc).trough_capacity_kg_per_m
     assert q_max == pytest.approx(394.1, abs=0.05)  # docs/model.md §11
-    assert np.all(ref.steady_load_kg_per_m <= q_max)
-    assert ref.steady_load_kg_per_m.max() > 0.97 * q_max  # the capacity constraint is active on the front
+    # g_cap checks the peak load outside the loading zones (docs/model.md §6.4), above q_σ
+    assert np.all(ref.peak_load_kg_per_m <= q_max * (1 + 1e-9))
+    assert ref.peak_load_kg_per_m.max() > 0.97 * q_max  # the capacity constraint is active on the front
+    assert np.all(ref.steady_load_kg_per_m < ref.peak_load_kg_per_m)
     kwh_t = res.front.extras["specific_energy_kwh_per_t"]
     assert np.all((kwh_t > 0.3) & (kwh_t < 1.5))  # V16 band
     hv = res.hypervolume

@@ -20,7 +20,7 @@ from scraperflow.report.summary import (LimitKind, cycle_checks, evaluate_points
 from scraperflow.scenario import case_study, scenario_from_dict
 
 KINDS = {  # the words of each kind in a warning line
-    LimitKind.TROUGH: "trough load behind the shearer",
+    LimitKind.TROUGH: "peak load outside the loading zones",
     LimitKind.POWER: "power at the worst moment",
     LimitKind.CHAIN: "max chain tension",
     LimitKind.DRUM: "drum loading",
@@ -69,9 +69,9 @@ def test_lump_window_lower_bound_and_values_within_limits():
     sc = scenario_from_dict({**sc.model_dump(), "drives": case_study().drives.model_dump(),
                              "conveyor": case_study().conveyor.model_dump(),
                              "limits": {**sc.limits.model_dump(), "production_goal_t_per_h": None}})
-    pts = evaluate_points(sc, ["slow"], [[3, 30, 50]], source="test")  # Sa 6027 mm² < 9000 mm²
+    pts = evaluate_points(sc, ["slow"], [[2.8, 30, 50]], source="test")  # Sa 5888 mm² < 9000 mm²
     sec = summary_section(sc, pts, origin="")
-    assert len(sec.warnings) == 1 and "lump-coal area Sa = 6027" in sec.warnings[0]
+    assert len(sec.warnings) == 1 and "lump-coal area Sa = 5888" in sec.warnings[0]
     _count_agrees(sec)
 
 
@@ -144,7 +144,7 @@ def test_each_kind_of_limit_of_an_optimize_cycle_run_is_in_the_summary(kind):
 # ------------------------------------------------------------------------------------- sweeps
 def _sweep_frame():
     return pd.DataFrame({"point_id": ["a", "b", "c"], "face.length_m": [200.0, 300.0, 340.0],
-                         "steady_load_kg_per_m": [300.0, 500.0, 390.0], "peak_power_kw": [500.0, 700.0, 800.0],
+                         "peak_load_kg_per_m": [300.0, 500.0, 390.0], "peak_power_kw": [500.0, 700.0, 800.0],
                          "max_chain_tension_kn": [200.0, 250.0, 300.0], "drum_rate_kg_per_s": [100.0, 150.0, 200.0],
                          "drum_capacity_kg_per_s": [190.0, 190.0, 190.0], "coal_cut_kg": [1e6, 1e6, 1e6],
                          "pass_time_s": [3600.0, 3600.0, 3600.0], "status": ["ok", "ok", "ok"]})
@@ -192,7 +192,7 @@ def more_dirs(tmp_path_factory):
     assert r.exit_code == 0, r.output
     spec = base / "spec.toml"
     spec.write_text('name = "s"\n[parameters."face.length_m"]\nlow = 200.0\nhigh = 500.0\nlevels = 4\n'
-                    '[outputs]\nkeep = ["steady_load_kg_per_m", "peak_power_kw", "max_chain_tension_kn"]\n')
+                    '[outputs]\nkeep = ["peak_load_kg_per_m", "peak_power_kw", "max_chain_tension_kn"]\n')
     r = CliRunner().invoke(main, ["-q", "sweep", str(spec), "--serial", "--no-figures", "--out", str(out["sweep"])])
     assert r.exit_code == 0, r.output
     return out
@@ -207,7 +207,7 @@ def test_optimize_cycle_and_sweep_folders_are_recognised_and_summarised(run_dirs
     text = "\n".join(rep.summary.warnings)
     assert "simulate" in text and "cycle cycle" in text
     assert "optimize --cycle oc, point original" in text  # the original speeds overfill the trough
-    assert "sweep sw: steady load" in text  # every face of the sweep at the original speeds does
+    assert "sweep sw: peak load outside the loading zones" in text  # every face of the sweep at the original speeds does
     _count_agrees(rep.summary)
     # the badges on the summary's tables add up to the count in its warning box
     html = render_html(rep)

@@ -40,7 +40,7 @@ def test_report_of_every_kind_is_self_contained(run_dirs, tmp_path):
         assert f'id="{key}"' in html
     assert "not recognised" in html and "scraperflow.sweep" in html
     # flags are text, not colour only; units in the headers
-    assert "✖ over limit" in html and "trough load behind the shearer" in html
+    assert "✖ over limit" in html and "peak load outside the loading zones" in html
     assert "v_q [m/min]" in html and "energy per tonne [kWh/t]" in html
     # versions and settings of the runs
     assert f"package_version {__version__}" in html and "population × generations" in html
@@ -53,15 +53,16 @@ def test_report_of_every_kind_is_self_contained(run_dirs, tmp_path):
 
 def test_summary_flags_only_values_over_their_limit():
     sc = case_study()
-    pts = evaluate_points(sc, ["original", "slow"], [[6, 40, 35], [3, 30, 50]], source="test")
+    pts = evaluate_points(sc, ["original", "slow"], [[6, 40, 35], [2.8, 30, 50]], source="test")
     sec = summary_section(sc, pts, origin="")
     checks = {row[0].text: row[1:] for row in sec.tables[2].rows}
-    trough = checks["trough load behind the shearer q_σ [kg/m]"]
-    assert trough[0].flag == "over" and trough[0].text == "563.9"  # 563.9 kg/m > 394.1 kg/m (flight spill)
+    trough = checks["peak load outside the loading zones [kg/m] (g_cap)"]
+    assert trough[0].flag == "over" and trough[0].text == "615.4"  # 615.4 kg/m > 394.1 kg/m (flight spill)
+    assert checks["steady load behind the shearer q_σ [kg/m], for information"][0].text == "563.9"
     assert trough[1].flag == "ok"
     assert all(c.flag == "ok" for c in checks["power at the worst moment (peak) [kW]"])
     assert all(c.flag == "ok" for c in checks["max chain tension S_max [kN]"])
-    # the original speeds: the trough (563.9 > 394.1 kg/m) and the lump window (Sa 15456 > 10000 mm²)
+    # the original speeds: the trough (615.4 > 394.1 kg/m) and the lump window (Sa 15456 > 10000 mm²)
     assert len(sec.warnings) == 2 and all(w.startswith("original") for w in sec.warnings)
     assert "394.1" in sec.warnings[0] and "15456" in sec.warnings[1]
 

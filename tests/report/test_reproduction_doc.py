@@ -221,7 +221,7 @@ def _by(delta: float = 0.0, factor: float = 1.0):
 @pytest.mark.parametrize("pattern, change", [
     (r"\| 1 \| 2 \| 30 \| 40 \| 5700.43 \| 5700.43 \| 0.004 \| 4.17477 \| ([\d.]+) \|", _by(factor=1.003)),  # T10 E
     (r"\| Model \| 7.048e9 \| ([\d.]+)e9 \|", _by(factor=1.002)),  # Table 11 SS
-    (r"trough load ≤ q_max = ([\d.]+) kg/m", _by(delta=1.0)),
+    (r"loading zones ≤ q_max = ([\d.]+) kg/m", _by(delta=1.0)),
     (r"ideal-point compromise is v_q = ([\d.]+) m/min", _by(delta=0.2)),
     (r"ideal-point compromise is v_q = [\d.]+ m/min \(Sa ([\d.]+) mm²", _by(factor=1.05)),
     (r"ideal-point compromise is v_q = [\d.]+ m/min \(Sa [\d.]+ mm², E ([\d.]+)×10⁹ J\)", _by(factor=1.1)),

@@ -11,6 +11,7 @@ off (flight spill cut with the chain: a smeared contact) the test shows it conve
 import numpy as np
 import pytest
 
+from scraperflow.adapter import mech_params
 from scraperflow.errors import UnsupportedSettingError
 from scraperflow.model import OperatingPoint, evaluate_batch, run_pass
 from scraperflow.scenario import case_study, scenario_from_dict
@@ -136,7 +137,11 @@ def test_v8_checks_agree_with_dynamic_model():
     p = TABLE8_POINTS[3]
     b = evaluate_batch(s, p[0] / 60, p[1] / 60, p[2] / 60)
     r = run_pass(s, OperatingPoint.from_input_units(*p))
-    assert b.constraints.g_cap[0] == pytest.approx(r.constraints.g_cap, rel=1e-12)
+    # g_cap: the peak load outside the zones; front tracking has it exact (V26), the grid at Δx = 0.25 m carries a
+    # one-cell spike 0.76 % above it (converging: test_v26_trough_peak.py)
+    assert b.constraints.g_cap[0] + 1 == pytest.approx(r.constraints.g_cap + 1, rel=1e-2)
+    assert b.constraints.g_cap[0] + 1 < r.constraints.g_cap + 1
+    assert b.constraints.g_cap[0] > float(b.steady_load_kg_per_m[0]) / mech_params(s).trough_capacity_kg_per_m - 1
     assert b.constraints.g_drum[0] == pytest.approx(r.constraints.g_drum, rel=1e-12)
     assert b.constraints.g_pow[0] == pytest.approx(r.constraints.g_pow, abs=1e-3)
     assert b.constraints.g_ten[0] == pytest.approx(r.constraints.g_ten, abs=1e-3)

@@ -75,14 +75,11 @@ def test_v23_one_stage_cycle_equals_run_pass(coal, direction):
     st = r.stages[0]
     assert st.peak_electrical_power_w == pytest.approx(p.summary_arrays.peak_electrical_power_w[0], rel=1e-12)
     assert st.max_chain_tension_n == pytest.approx(p.max_chain_tension_n, rel=1e-12)
+    # one g_cap (docs/model.md §6.4): the peak load outside the loading zones, in the pass and the cycle stage
+    q_max = mech_params(s).trough_capacity_kg_per_m
+    assert p.constraints.g_cap == pytest.approx(p.peak_load_kg_per_m / q_max - 1, rel=1e-12)
+    assert st.peak_load_kg_per_m == pytest.approx(p.peak_load_kg_per_m, rel=1e-12)
     for name, value in p.constraints.as_dict().items():
-        if name == "g_cap":
-            # the pass checks the steady load behind the shearer q_σ (MODEL §6.4); a cycle stage its peak load
-            # (carried coal included): here q_σ plus the transient of the drum parked at the face end, or less with loss
-            q_max = mech_params(s).trough_capacity_kg_per_m
-            assert value == pytest.approx(float(p.summary_arrays.steady_load_kg_per_m[0]) / q_max - 1, rel=1e-12)
-            assert st.constraints.g_cap == pytest.approx(st.peak_load_kg_per_m / q_max - 1, rel=1e-12)
-            continue
         assert getattr(st.constraints, name) == pytest.approx(value, rel=1e-12, abs=1e-12), name
     assert r.cycle_time_s == pytest.approx(p.pass_time_s, rel=1e-15)
     np.testing.assert_allclose(r.series.power_w, p.passes[0].power_w, rtol=1e-12)

@@ -39,7 +39,7 @@ def _summary_table(result):
         ("mean power, total / per drive", f"{s['mean_power_kw']:.0f} / {s['mean_power_per_drive_kw']:.0f}", "kW"),
         ("peak power, total / per drive", f"{s['peak_power_kw']:.0f} / {s['peak_power_per_drive_kw']:.0f}", "kW"),
         ("steady load behind shearer", f"{s['steady_load_kg_per_m']:.1f}", "kg/m"),
-        ("peak load (transients)", f"{s['peak_load_kg_per_m']:.1f}", "kg/m"),
+        ("peak load (outside the loading zones; g_cap)", f"{s['peak_load_kg_per_m']:.1f}", "kg/m"),
         ("trough capacity", f"{s['trough_capacity_kg_per_m']:.1f}", "kg/m"),
         ("max chain tension", f"{s['max_chain_tension_kn']:.0f}", "kN"),
         ("chain safety factor", f"{s['min_chain_safety_factor']:.2f}", "-"),

@@ -146,6 +146,29 @@ def _write_node(nn, t, acc, head, node_t, node_m, node_h, node_mb, node_hb, node
 
 
 @njit(cache=True)
+def _peak_outside(pos, val, n, L, zlo, zhi, nz, peak):
+    """The largest state of a region of positive width not inside a loading zone [kg/m] (g_cap, §6.4).
+
+    Regions are [pos[r−1], pos[r]] (0 and L at the ends); ``zlo``/``zhi`` (nz) are the zones of the
+    cutting drums at this instant. The zones and walls move linearly between events, so a region
+    that leaves the zones within a span does so at one of its ends: checking every node and every
+    event time (before the event) sees each one."""
+    left = 0.0
+    for r in range(n + 1):
+        right = pos[r] if r < n else L
+        if val[r] > peak and right - left > _EPS_X:
+            inside = False
+            for z in range(nz):
+                if zlo[z] - _EPS_X <= left and right <= zhi[z] + _EPS_X:
+                    inside = True
+                    break
+            if not inside:
+                peak = val[r]
+        left = right
+    return peak
+
+
+@njit(cache=True)
 def _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, ext_m, out):
     """∫M dx, ∫h² dx, ∫_0^{x_b0} M dx, ∫_0^{x_b0} h² dx [kg, m³] of the piecewise-constant load into
     out[0:4], and their time derivatives (the regions' widths change at their walls' speeds) into out[4:8].
@@ -229,7 +252,8 @@ def piece(bm, bp, sl,
           wall_cap):
     """Front tracking of one piece for one candidate; see the module docstring.
 
-    Returns (walls out, nodes, cut [kg], delivered [kg], peak [kg/m], status). Nodes are
+    Returns (walls out, nodes, cut [kg], delivered [kg], peak [kg/m], status); the peak is the largest
+    load outside the loading zones of the cutting drums (the one g_cap load, docs/model.md §6.4). Nodes are
     relative to the piece start, at every event and at least every ``max_node_dx_m`` of shearer
     travel (the integrals are linear between events, but the resistance depends on the shearer and
     bend positions as well). ``shares`` are the drums' shares of the cut (front, rear; one
@@ -253,8 +277,6 @@ def piece(bm, bp, sl,
         n += 1
     for q in range(n_in + 1):
         val[q] = in_val[q]
-        if in_val[q] > peak:
-            peak = in_val[q]
 
     # ---- knots of the shearer path: drums at 0, w/2, L − w/2, L; x_s at 0, L; marker kinks; web knots
     n_dr = shares.size
@@ -325,6 +347,31 @@ def piece(bm, bp, sl,
         lo = max(xd - half_w, 0.0)
         hi = min(xd + half_w, L)
         return lo + (hi - lo) * (k + 0.5) / n_sub
+
+    zlo = np.zeros(max(n_dr, 1))
+    zhi = np.zeros(max(n_dr, 1))
+
+    def _zones(tau):
+        """The loading zones of the drums cutting on the current step into zlo/zhi; their count."""
+        nz = 0
+        for d in range(n_dr if n_src > 0 else 0):
+            if s_rate[d * n_sub] > 0.0:
+                off = (sig * half_spacing_m if d == 0 else -sig * half_spacing_m) if n_dr == 2 else 0.0
+                xd = min(max(x_start + off + u * tau, 0.0), L)
+                zlo[nz] = max(xd - half_w, 0.0)
+                zhi[nz] = min(xd + half_w, L)
+                nz += 1
+        return nz
+
+    def _emits_out(s, tau):
+        """Whether source s's emitted state leaves the zones (the downstream sub-source of a cutting drum
+        whose zone ends before the head): the peak of a web ramp counts for g_cap only then."""
+        if s % n_sub != n_sub - 1 or s_rate[s] <= 0.0:
+            return False
+        d = s // n_sub
+        off = (sig * half_spacing_m if d == 0 else -sig * half_spacing_m) if n_dr == 2 else 0.0
+        xd = min(max(x_start + off + u * tau, 0.0), L)
+        return xd + half_w < L - _EPS_X
 
     def _omega(x):
         if web_x.size == 0:
@@ -428,7 +475,7 @@ def piece(bm, bp, sl,
                                         s_rate_hi[s] / v_j, bm, bp, sl, wall_cap)
                     if st != OK:
                         return 0, nn, cut, delivered, peak, st
-                    if m_hi > peak:
+                    if m_hi > peak and _emits_out(s, tau_a):
                         peak = m_hi
                 i += 1
             kq += 1
@@ -450,7 +497,8 @@ def piece(bm, bp, sl,
             # nothing but time has changed since the last node: the integrals move at their rates
             for q in range(4):
                 acc[q] += acc[q + 4] * dt_node
-        # ---- record a node
+        # ---- record a node (and the load outside the loading zones: the g_cap peak)
+        peak = _peak_outside(pos, val, n, L, zlo, zhi, _zones(t), peak)
         if nn >= node_cap:
             return 0, nn, cut, delivered, peak, FULL_NODES
         nn = _write_node(nn, t, acc, val[n], node_t, node_m, node_h, node_mb, node_hb, node_head)
@@ -507,6 +555,8 @@ def piece(bm, bp, sl,
             for s in range(n_src):
                 cut += s_rate[s] * best
             t += best
+            if ev != 4:  # the regions at the end of the span, before the event changes them
+                peak = _peak_outside(pos, val, n, L, zlo, zhi, _zones(t), peak)
         if ev == 0:
             t = duration
             continue
@@ -527,8 +577,6 @@ def piece(bm, bp, sl,
                 n, st, pk = _riemann(pos, kind, sid, val, n, i, x, left_s, right_s, bm, wall_cap)
                 if st != OK:
                     return 0, nn, cut, delivered, peak, st
-                if pk > peak:
-                    peak = pk
             elif a == FRONT and b == SOURCE:
                 # the front passes into the source: new M_− = val[i], a new M_+ and its Riemann problem downstream
                 s = sid[i + 1]
@@ -539,7 +587,7 @@ def piece(bm, bp, sl,
                                     s_rate_hi[s] / v_j, bm, bp, sl, wall_cap)
                 if st != OK:
                     return 0, nn, cut, delivered, peak, st
-                if m_hi > peak:
+                if m_hi > peak and _emits_out(s, t):
                     peak = m_hi
             else:
                 # a front and the marker (or the marker and a source) swap; the marker carries no jump

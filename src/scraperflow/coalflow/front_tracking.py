@@ -15,8 +15,10 @@ constant in x and every front moves on a straight line at its Rankine–Hugoniot
 * the cut rate follows the web fraction ω(x_s) (a snake), held piecewise constant over steps
   of at most Δω = ``d_omega_max`` with the exact mass of each step (ω linear in x_s, so the mean
   over a step is ω at its midpoint): source-emitted states are kept exact, off the breakpoints.
-  The peak load takes the state a source emits at the largest rate of its step (the exact
-  solution's state right at the source then), so a ramp's peak is not cut by Δω/2.
+  The peak load (the g_cap load: the largest state outside the loading zones of the cutting
+  drums, docs/model.md §6.4) is checked at every node and event; it takes the state a downstream
+  sub-source emits at the largest rate of its step (the exact solution's state right at the
+  source then), so a ramp's peak is not cut by Δω/2.
 
 The constant ratio (K = 1) is exact, flight spill exact outside its onset; mass is conserved to
 round-off (fronts conserve it exactly). ∫M dx, ∫h² dx (h = min(M/(ρ_b b_p), h_cap)), their

@@ -311,7 +311,9 @@ class PieceOutcome:
     cut_kg, delivered_kg, lost_kg : ndarray
         Loaded by the drums, delivered at the head, lost on the way (k_d) during the piece [kg].
     peak_load_kg_per_m : ndarray
-        max over x and t of M during the piece, the start load included [kg/m].
+        The largest load outside the loading zones of the drums cutting at the time, max over t of the
+        piece (its start load included) and x outside the zones [kg/m]: the load g_cap checks in every
+        command (docs/model.md §6.4); 0 when every loaded point lay inside a zone.
     assembled : DirectionPass or None
         The pass assembly of the piece (resistance, tension, power, energy; its ``totals``), or
         None when only the coal flow was asked for.

@@ -71,7 +71,9 @@ class FlowResult:
     final_kg_per_m : ndarray
         M at the last step [kg/m].
     peak_load_kg_per_m : float
-        max over all cells and steps of M [kg/m]; with its position and time.
+        max over the steps and the cells outside the loading zones of the drums loading on that step
+        of M [kg/m] (the load g_cap checks, docs/model.md §6.4); with its position and time. 0
+        when every loaded cell lies in a zone at every step.
     closure : FlightSpill or None
         The nonlinear flight-spill closure the run used (None: the linear flux v_c M).
     """
@@ -142,11 +144,13 @@ def _deposits(grid: Grid, v_c: float, sources: Sequence[DrumSource], t0: np.ndar
 
 
 class _Recorder:
-    """Collects the per-step bookkeeping, frames and the peak load."""
+    """Collects the per-step bookkeeping, frames and the peak load (outside the loading zones)."""
 
     def __init__(self, grid: Grid, n_steps: int, flux: Callable[[np.ndarray], np.ndarray], frame_every: int | None,
-                 observer: Observer | None):
+                 observer: Observer | None, sources: Sequence[DrumSource] = (), dt_s: float = 0.0):
         self.grid = grid
+        self.sources = tuple(sources)
+        self.dt = dt_s
         self.flux = flux
         s = n_steps + 1
         self.t = np.zeros(s)
@@ -159,7 +163,7 @@ class _Recorder:
         self.frames_t: list[float] = []
         self.frames: list[np.ndarray] = []
         self.observer = observer
-        self.peak = (-np.inf, 0.0, 0.0)
+        self.peak = (0.0, 0.0, 0.0)
 
     def record(self, n0: int, t: np.ndarray, states: np.ndarray, d_in: np.ndarray, d_out: np.ndarray,
                d_lost: np.ndarray):
@@ -177,12 +181,31 @@ class _Recorder:
     def record_initial(self, m0: np.ndarray):
         self.stored[0] = m0.sum() * self.grid.dx_m
         self.outflow[0] = float(self.flux(m0[-1:])[0])
-        self._frames_and_peak(0, np.zeros(1), m0[None, :])
+        self._frames_and_peak(0, np.zeros(1), m0[None, :], t_start=np.zeros(1), t_stop=np.array([self.dt]))
 
-    def _frames_and_peak(self, n_first: int, t: np.ndarray, states: np.ndarray):
-        flat = int(np.argmax(states))
+    def _outside_zones(self, t_pos: np.ndarray, t_start: np.ndarray, t_end: np.ndarray) -> np.ndarray:
+        """(B, N) mask of the cells whose centres lie outside the loading zones (at ``t_pos``) of the drums
+        that load on each step [t_start, t_end]."""
+        c = self.grid.centres_m
+        L = self.grid.length_m
+        inside = np.zeros((t_end.size, c.size), dtype=bool)
+        for src in self.sources:
+            live = src.mass_kg(t_start, t_end) > 0
+            if not np.any(live):
+                continue
+            x = src.position_m(t_pos, L)
+            lo = np.maximum(x - 0.5 * src.width_m, 0.0)
+            hi = np.minimum(x + 0.5 * src.width_m, L)
+            inside |= live[:, None] & (c[None, :] >= lo[:, None]) & (c[None, :] <= hi[:, None])
+        return ~inside
+
+    def _frames_and_peak(self, n_first: int, t: np.ndarray, states: np.ndarray, *, t_start=None, t_stop=None):
+        if t_start is None:
+            t_start = self.t[n_first - 1 + np.arange(states.shape[0])]
+        masked = np.where(self._outside_zones(t, t_start, t if t_stop is None else t_stop), states, -np.inf)
+        flat = int(np.argmax(masked))
         k, i = divmod(flat, states.shape[1])
-        if states[k, i] > self.peak[0]:
+        if masked[k, i] > self.peak[0]:
             self.peak = (float(states[k, i]), float(self.grid.centres_m[i]), float(t[k]))
         if self.frame_every:
             n = n_first + np.arange(states.shape[0])
@@ -523,7 +546,7 @@ def simulate_flow(
         def flux(mm):
             return closure.flux(mm, v)
         spill = _Spill(closure, n)
-    rec = _Recorder(grid, n_steps, flux, frame_every, observer)
+    rec = _Recorder(grid, n_steps, flux, frame_every, observer, sources, dt)
     rec.record_initial(m)
     exact_shift = scheme is Scheme.UPWIND and cfl == 1.0
     block = max(1, int(block_steps))

@@ -22,8 +22,9 @@ measured cycle's end load differs from its start load by more than ``periodic_to
 over the face relative to the largest start load) it is repeated from its own end load, up to
 ``max_warmups`` cycles. The cycle is balanced: coal cut = delivered + lost + change of the stored load.
 
-The trough check g_cap is the peak load over the stage, max over x and t of M (carried coal
-included, :func:`scraperflow.checks.g_capacity`); the stage's steady load q (at its largest ω and
+The trough check g_cap is the peak load over the stage outside the loading zones of the cutting
+drums (carried coal included; the one definition of every command, docs/model.md §6.4), from the
+provider's ``PieceOutcome.peak_load_kg_per_m``; the stage's steady load q (at its largest ω and
 slowest v_j) is reported beside it.
 """
 

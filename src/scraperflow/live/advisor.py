@@ -429,7 +429,7 @@ class Advisor:
 
 
 _WARNING = {
-    "g_cap": "trough capacity: peak load exceeds q_max (g_cap = {g:.3f})",
+    "g_cap": "trough capacity: peak load outside the loading zones exceeds q_max (g_cap = {g:.3f})",
     "g_pow": "installed power: k·P_el exceeds the rated drive power (g_pow = {g:.3f})",
     "g_ten": "chain strength: tension above the safety-factor limit (g_ten = {g:.3f})",
     "g_drum": "drum loading: drum rate above the vane capacity (g_drum = {g:.3f})",

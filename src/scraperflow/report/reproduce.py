@@ -210,7 +210,7 @@ def _table8(scenario) -> tuple[Part, dict, object]:
     pf = evaluate_batch(apply_profile(scenario, "paper_faithful"), *si.T)
     rows = []
     for i, k in enumerate(T8_ORDER):
-        q, cap = phys.steady_load_kg_per_m[i], phys.trough_capacity_kg_per_m[i]
+        q, cap = phys.peak_load_kg_per_m[i], phys.trough_capacity_kg_per_m[i]
         rows.append([k, v[i, 0], v[i, 1], v[i, 2], paper[k]["sa_mm2"],
                      Cell(fmt(sa[i], fixed=0), "over" if sa[i] > 10000 or sa[i] < 2500 else "ok"),
                      paper[k]["e_1e9_j"], fmt(e_rsm[i] / 1e9), fmt(phys.energy_j[i] / 1e9), fmt(pf.energy_j[i] / 1e9),
@@ -220,10 +220,11 @@ def _table8(scenario) -> tuple[Part, dict, object]:
     at_points = Table("repro-table8-points", "Table 8's own points on scraperflow's models",
                       ["point", "v_q [m/min]", "v_j [m/min]", "n [r/min]", "Sa paper [mm²]", "Sa law [mm²]",
                        "E paper [10⁹ J]", "E surface T11 [10⁹ J]", "E physical [10⁹ J]", "E paper-faithful [10⁹ J]",
-                       "physical [kWh/t]", "trough load q_σ [kg/m]"],
+                       "physical [kWh/t]", "peak trough load [kg/m]"],
                       [[c if isinstance(c, Cell) else Cell(fmt(c) if isinstance(c, float) else str(c)) for c in r]
                        for r in rows],
-                      note=f"Limits: Sa within 2500 … 10 000 mm² (h6); trough load ≤ q_max = {fmt(q_max, fixed=1)} kg/m.")
+                      note=f"Limits: Sa within 2500 … 10 000 mm² (h6); the peak load outside the loading zones ≤ q_max = "
+                           f"{fmt(q_max, fixed=1)} kg/m (g_cap).")
     o_e = float(e_rsm[3])
     saving_surface = 1 - float(e_rsm[0]) / o_e
     saving_phys = 1 - float(phys.energy_j[0] / phys.energy_j[3])
@@ -234,7 +235,7 @@ def _table8(scenario) -> tuple[Part, dict, object]:
              "c_e": run.points.c.energy_j, "saving_paper": saving_paper, "saving_surface": saving_surface,
              "saving_phys": saving_phys, "phys": {k: float(phys.energy_j[i]) for i, k in enumerate(T8_ORDER)},
              "pf_original": float(pf.energy_j[3]), "kwh_t_original": float(phys.specific_energy_kwh_per_t[3]),
-             "q_original": float(phys.steady_load_kg_per_m[3]), "q_b": float(phys.steady_load_kg_per_m[0]),
+             "q_original": float(phys.peak_load_kg_per_m[3]), "q_b": float(phys.peak_load_kg_per_m[0]),
              "q_max": q_max, "sa_law": {k: float(sa[i]) for i, k in enumerate(T8_ORDER)}}
     part = Part(
         "repro-t8", "Table 8: the optimisation",
@@ -254,7 +255,7 @@ def _table8(scenario) -> tuple[Part, dict, object]:
          "(13 827); Sa = 2500 mm² is unattainable (the law gives Sa ≥ 5000 mm², §13.2).",
          "**The energy unit**: “×10⁹ KJ” in Tables 8 and 10 is J; read as kJ the original point would draw 560 MW "
          "from 3 MW of drives (§13.1).",
-         f"**Physical feasibility**: at the original point the load behind the shearer ({fmt(facts['q_original'], fixed=0)} kg/m) "
+         f"**Physical feasibility**: at the original point the peak load on the conveyor ({fmt(facts['q_original'], fixed=0)} kg/m) "
          f"exceeds the trough's carrying capacity ({fmt(q_max, fixed=0)} kg/m); the paper's optimum B needs "
          f"{fmt(facts['q_b'], fixed=0)} kg/m. The paper has no capacity constraint; scraperflow's physical profile does, "
          "and its optimum therefore differs (docs/optimization.md, §13.5)."],

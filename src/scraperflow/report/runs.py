@@ -185,7 +185,7 @@ _SIM_ROWS = (
     ("peak power, total", "peak_power_kw", "kW", dict(fixed=0)),
     ("peak power per drive", "peak_power_per_drive_kw", "kW", dict(fixed=0)),
     ("steady load behind the shearer", "steady_load_kg_per_m", "kg/m", dict(fixed=1)),
-    ("peak load (transients)", "peak_load_kg_per_m", "kg/m", dict(fixed=1)),
+    ("peak load (outside the loading zones; g_cap)", "peak_load_kg_per_m", "kg/m", dict(fixed=1)),
     ("trough capacity", "trough_capacity_kg_per_m", "kg/m", dict(fixed=1)),
     ("max chain tension", "max_chain_tension_kn", "kN", dict(fixed=0)),
     ("min chain safety factor", "min_chain_safety_factor", "-", dict(fixed=2)),
@@ -221,7 +221,7 @@ def _simulate(folder: Path, doc: dict, key: str) -> LoadedRun:
                     ("drum speed n", f"{fmt(res.get('drum_speed_r_per_min'))} r/min"),
                     ("shearer direction", str(res.get("shearer_direction", "—")))]
     warn_codes = set(res.get("warnings") or [])
-    flag_of = {"steady_load_kg_per_m": "trough_capacity", "peak_power_kw": "installed_power",
+    flag_of = {"peak_load_kg_per_m": "trough_capacity", "peak_power_kw": "installed_power",
                "min_chain_safety_factor": "chain_strength"}
     rows = []
     for label, k, unit, kw in _SIM_ROWS:

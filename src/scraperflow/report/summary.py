@@ -201,7 +201,8 @@ def evaluate_points(scenario, labels: list[str], speeds_m_per_min_r_per_min, *, 
             empty_power_kw=_f(b.no_load_energy_j[i] / dur / 1e3) if dur > 0 else None,
             mean_power_kw=_f(b.mean_power_w[i] / 1e3), peak_power_kw=_f(b.peak_power_w[i] / 1e3),
             energy_j=_f(b.energy_j[i]), specific_energy_kwh_per_t=_f(b.specific_energy_kwh_per_t[i]),
-            steady_load_kg_per_m=_f(b.steady_load_kg_per_m[i]), max_chain_tension_kn=_f(b.max_chain_tension_n[i] / 1e3),
+            steady_load_kg_per_m=_f(b.steady_load_kg_per_m[i]), peak_load_kg_per_m=_f(b.peak_load_kg_per_m[i]),
+            max_chain_tension_kn=_f(b.max_chain_tension_n[i] / 1e3),
             drum_rate_kg_per_s=_f(b.drum_rate_kg_per_s[i]), drum_capacity_kg_per_s=_f(b.drum_capacity_kg_per_s[i]),
             trough_capacity_kg_per_m=_f(b.trough_capacity_kg_per_m[i]),
             sa_mm2=None if sa_mm2 is None else _f(sa_mm2[i]),
@@ -282,11 +283,10 @@ def _checks_table(points: list[DesignPoint], lim: DesignLimits, q_max) -> Table:
             vals("max_chain_tension_kn", fixed=0), lim.tension_limit_kn, use=True),
         row("chain safety factor SF [-], the same check", f"≥ {fmt(lim.safety_factor_min)}{off['tension']}",
             [(s, fmt(s, fixed=2)) for s in (safety(p) for p in points)]),
-        row("trough load behind the shearer q_σ [kg/m]", f"≤ q_max {fmt(q_max, fixed=1)} kg/m{off['capacity']}",
-            [(p.steady_load_kg_per_m, fmt(p.steady_load_kg_per_m, fixed=1)) for p in points],
-            lambda p: p.trough_capacity_kg_per_m or q_max, use=True),
-        row("peak load in transients [kg/m], for information (the check uses q_σ)", "—",
-            vals("peak_load_kg_per_m", fixed=1)),
+        row("peak load outside the loading zones [kg/m] (g_cap)", f"≤ q_max {fmt(q_max, fixed=1)} kg/m{off['capacity']}",
+            vals("peak_load_kg_per_m", fixed=1), lambda p: p.trough_capacity_kg_per_m or q_max, use=True),
+        row("steady load behind the shearer q_σ [kg/m], for information", "—",
+            [(p.steady_load_kg_per_m, fmt(p.steady_load_kg_per_m, fixed=1)) for p in points]),
         row("drum loading max Q_d [kg/s]", f"≤ drum capacity ρ_b V_i(n){off['drum']}",
             vals("drum_rate_kg_per_s", fixed=1), lambda p: p.drum_capacity_kg_per_s, use=True),
         row("drum capacity ρ_b V_i(n) [kg/s]", "—", vals("drum_capacity_kg_per_s", fixed=1)),
@@ -442,7 +442,7 @@ def optimize_cycle_checks(label: str, doc: dict, scenario) -> list[RunCheck]:
         who = f"{label}, point {key}"
         load, cap = _f(p.get("peak_load_kg_per_m")), _f(p.get("trough_capacity_kg_per_m"))
         if load is not None and cap:
-            out.append(RunCheck(who, LimitKind.TROUGH, "peak load on the conveyor [kg/m]",
+            out.append(RunCheck(who, LimitKind.TROUGH, "peak load outside the loading zones [kg/m]",
                                 f"{fmt(load, fixed=1)} ({fmt(load / cap, fixed=2)}× q_max)",
                                 f"≤ q_max {fmt(cap, fixed=1)} kg/m (g_cap of optimize --cycle)", _over(load, cap)))
         pk = _f(p.get("peak_power_kw"))
@@ -469,7 +469,7 @@ def optimize_cycle_checks(label: str, doc: dict, scenario) -> list[RunCheck]:
 
 #: Sweep responses each kind of limit is checked with: (value column, limit column or None, its g column).
 _SWEEP_CHECKS = (
-    (LimitKind.TROUGH, "steady load behind the shearer [kg/m]", "steady_load_kg_per_m", "g_cap"),
+    (LimitKind.TROUGH, "peak load outside the loading zones [kg/m]", "peak_load_kg_per_m", "g_cap"),
     (LimitKind.POWER, "peak power, total [kW]", "peak_power_kw", "g_pow"),
     (LimitKind.CHAIN, "max chain tension S_max [kN]", "max_chain_tension_kn", "g_ten"),
     (LimitKind.DRUM, "drum loading max Q_d [kg/s]", "drum_rate_kg_per_s", "g_drum"),
@@ -504,7 +504,7 @@ def sweep_checks(label: str, frame, spec: dict, base) -> list[RunCheck]:
                 data[sec][name] = float(v)
             sc = scenario_from_dict(data)
             lim = limits_from_scenario(sc)
-            limits[row_values] = {"steady_load_kg_per_m": mech_params(sc).trough_capacity_kg_per_m,
+            limits[row_values] = {"peak_load_kg_per_m": mech_params(sc).trough_capacity_kg_per_m,
                                   "peak_power_kw": lim.peak_power_limit_kw,
                                   "max_chain_tension_kn": lim.tension_limit_kn,
                                   "production_t_per_h": lim.production_goal_t_per_h}

@@ -70,7 +70,8 @@ RESPONSES = tuple(OUTPUT_SOURCES)
 #: The 0.2 SI names of the responses now kept in kW or kN -> their column name now.
 RENAMED_RESPONSES = {si: name for name, (si, scale) in OUTPUT_SOURCES.items() if si != name}
 #: Default outputs: energy per tonne, peak power, maximum chain tension, steady load behind the shearer.
-DEFAULT_OUTPUTS = ("specific_energy_kwh_per_t", "peak_power_kw", "max_chain_tension_kn", "steady_load_kg_per_m")
+DEFAULT_OUTPUTS = ("specific_energy_kwh_per_t", "peak_power_kw", "max_chain_tension_kn", "steady_load_kg_per_m",
+                   "peak_load_kg_per_m")
 
 
 class Distribution(StrEnum):

@@ -234,9 +234,25 @@ class FiniteVolumes:
         """M on the cells [kg/m], shape (n, cells)."""
         return np.asarray(state)
 
+    def mirror(self, state: np.ndarray) -> np.ndarray:
+        """M on the mirrored face x′ = L − x: the cells reversed (exact on the uniform grid)."""
+        return np.ascontiguousarray(np.asarray(state, dtype=float)[:, ::-1])
+
+    def mirrored(self, mech: MechParams) -> "FiniteVolumes":
+        """This provider on the mirrored face (mechanics ``mech``); its observers still see the real face."""
+        def flip(h):
+            return None if h is None else (lambda t, states: h(t, np.asarray(states)[..., ::-1]))
+
+        obs_for = None if self.observer_for is None else (lambda pc: flip(self.observer_for(pc)))
+        return FiniteVolumes(self.cut, mech, observer=flip(self.observer), observer_for=obs_for,
+                             keep_detail=self.keep_detail)
+
     def piece(self, state: np.ndarray, piece, *, assemble: bool = True):
         from scraperflow.coalflow.path import PieceOutcome, row_path_pieces, run_piece
+        from scraperflow.coalflow import reversal
 
+        if reversal.is_reversed(piece):  # v_j < 0: the forward piece on the mirrored face
+            return reversal.reversed_piece(self, state, piece, assemble=assemble)
         c, p, grid, L = self.cut, self.mech, self.grid, self.cut.length_m
         n = piece.rows
         end = np.empty((n, grid.n_cells))

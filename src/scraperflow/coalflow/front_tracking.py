@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -340,7 +340,10 @@ class FrontTracking:
     def piece(self, state: FrontLoad, piece, *, assemble: bool = True):
         """:func:`front_piece` on a :class:`~scraperflow.coalflow.path.Piece`, then the pass assembly."""
         from scraperflow.coalflow.path import PieceOutcome
+        from scraperflow.coalflow import reversal
 
+        if reversal.is_reversed(piece):  # v_j < 0: the forward piece on the mirrored face
+            return reversal.reversed_piece(self, state, piece, assemble=assemble)
         c = self.cut
         state = _front_load(state)
         per_m = c.web_depth_m * c.mining_height_m * c.density_kg_per_m3 * c.recovery_rate  # Q̄/v_q [kg/m]
@@ -353,6 +356,39 @@ class FrontTracking:
         d = assemble_direction(res.history, self.mech, piece.chain_speed_m_per_s) if assemble else None
         return PieceOutcome(res.end_state, res.cut_kg, res.delivered_kg, np.zeros_like(res.cut_kg),
                             res.peak_load_kg_per_m, d)
+
+    def mirror(self, state: FrontLoad) -> FrontLoad:
+        """The load on the mirrored face x′ = L − x: front positions L − x and the states between them reversed.
+
+        Notes
+        -----
+        Coal up to the head (M(L) > 0) becomes coal from the tail, where the kernel takes the state left of
+        the first front as the tail state: a front at x′ = 0 with M = 0 on its left is put there (the
+        inflow boundary condition of §3.1, M = 0 upstream of the tail), so the load recedes from the tail.
+        """
+        s = _front_load(state)
+        L = float(self.cut.length_m)
+        n, f = s.positions_m.shape
+        k = s.count.astype(np.int64)[:, None]
+        j = np.arange(f)[None, :]
+        pos = np.take_along_axis(s.positions_m, np.clip(k - 1 - j, 0, max(f - 1, 0)), axis=1)
+        pos = np.where(j < k, L - pos, 0.0)
+        j2 = np.arange(f + 1)[None, :]
+        val = np.take_along_axis(s.states_kg_per_m, np.clip(k - j2, 0, f), axis=1)
+        val = np.where(j2 <= k, val, 0.0)
+        count = s.count.astype(np.int64).copy()
+        opened = val[:, 0] != 0.0  # coal at the inflow end: a front at 0 from the empty tail
+        if opened.any():
+            pos = np.concatenate([pos, np.zeros((n, 1))], axis=1)
+            val = np.concatenate([val, np.zeros((n, 1))], axis=1)
+            pos[opened] = np.concatenate([np.zeros((int(opened.sum()), 1)), pos[opened, :-1]], axis=1)
+            val[opened] = np.concatenate([np.zeros((int(opened.sum()), 1)), val[opened, :-1]], axis=1)
+            count[opened] += 1
+        return FrontLoad(np.ascontiguousarray(pos), np.ascontiguousarray(val), count, L)
+
+    def mirrored(self, mech: MechParams) -> "FrontTracking":
+        """This provider on the mirrored face (mechanics ``mech``)."""
+        return replace(self, mech=mech)
 
 
 def _front_load(state) -> FrontLoad:

@@ -32,7 +32,7 @@ from scraperflow.coalflow.grid import Grid
 from scraperflow.coalflow.solver import FlowResult, Observer, simulate_flow
 from scraperflow.coalflow.source import DrumSource, pulsation_amplitude
 from scraperflow.errors import InfeasibleSpeedError, UnsupportedSettingError
-from scraperflow.params import CutParams, SpillDispersion, TransportModel
+from scraperflow.params import CutParams, MechParams, SpillDispersion, TransportModel
 
 
 @dataclass(frozen=True)
@@ -178,7 +178,8 @@ def run_piece(piece: PathPiece, c: CutParams, grid: Grid, m0_kg_per_m: np.ndarra
     """
     v_j = piece.chain_speed_m_per_s
     if not (math.isfinite(v_j) and v_j > 0):
-        raise InfeasibleSpeedError(f"chain_speed_m_per_min [m/min] must be > 0 (at t = {piece.t0_s:.1f} s)")
+        raise InfeasibleSpeedError(f"chain_speed_m_per_min [m/min] must be > 0 (at t = {piece.t0_s:.1f} s); a "
+                                   f"reversed chain (v_j < 0) runs as a Piece on a LoadProvider (coalflow.reversal)")
     speed, closure, v_step = flow_arguments(c, v_j)
     cl = closure.get("closure")
     if cl is not None and chain_travel_m and getattr(cl, "dispersion", None) is SpillDispersion.COMPARTMENT:
@@ -244,7 +245,9 @@ class Piece:
     direction : int
         σ = ±1, common to the rows: drum order and snake bend (the last direction of travel when idle).
     x_start_m, haulage_speed_m_per_s, chain_speed_m_per_s, duration_s, t0_s : ndarray, shape (n,)
-        Shearer position at the start [m], v_q ≥ 0 [m/s] (0 in every row: idle), v_j > 0 [m/s],
+        Shearer position at the start [m], v_q ≥ 0 [m/s] (0 in every row: idle), v_j ≠ 0 [m/s] with one
+        sign for all rows (v_j < 0: a reversed chain, the loaded strand running toward the tail, solved
+        by the providers as the mirrored forward piece, :mod:`scraperflow.coalflow.reversal`),
         duration [s] and start time [s] (the time origin of the piece's history).
     web_knots : tuple of (x [m], ω [-])
         ω(x_s), linear between knots and constant beyond them (geometry, common to the rows);
@@ -252,8 +255,9 @@ class Piece:
     drum_speed_r_per_s : ndarray, shape (n,)
         n [r/s] (the vane pulsation of the finite volumes; NaN when unknown).
     chain_travel_m : ndarray, shape (n,), optional
-        Chain travel since the start of the path [m] (the flight-compartment phase of the finite
-        volumes with ``coal.spill_dispersion = "compartment"``; default 0).
+        Chain travel since the start of the path, ∫|v_j| dt [m] (increasing through a reversal; the
+        flight-compartment phase of the finite volumes with ``coal.spill_dispersion = "compartment"``;
+        default 0).
     """
 
     direction: int
@@ -309,14 +313,22 @@ class PieceOutcome:
     end_state : object
         The load at the end, in the provider's own representation (the start of the next piece).
     cut_kg, delivered_kg, lost_kg : ndarray
-        Loaded by the drums, delivered at the head, lost on the way (k_d) during the piece [kg].
+        Loaded by the drums, delivered at the head, and lost during the piece [kg]. Lost: the k_d loss
+        plus the coal carried past the tail by a reversed chain (there is no discharge at the tail;
+        never counted as delivered), so cut = delivered + Δ(on conveyor) + lost.
     peak_load_kg_per_m : ndarray
         max over x and t of M during the piece, the start load included [kg/m].
     assembled : DirectionPass or None
         The pass assembly of the piece (resistance, tension, power, energy; its ``totals``), or
         None when only the coal flow was asked for.
+        A reversed piece: that of the mirrored face (x′ = L − x, σ′ = −σ), whose totals do not depend
+        on the frame.
     detail : object, optional
-        Provider-specific detail (the finite volumes: the solver results and series of each sub-piece).
+        Provider-specific detail (the finite volumes: the solver results and series of each sub-piece;
+        a reversed piece: those of the mirrored face).
+    past_tail_kg : ndarray, optional
+        The part of ``lost_kg`` a reversed chain carried past the tail [kg] (0 for a forward piece;
+        default zeros).
     """
 
     end_state: object
@@ -326,6 +338,11 @@ class PieceOutcome:
     peak_load_kg_per_m: np.ndarray
     assembled: object | None
     detail: object | None = None
+    past_tail_kg: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.past_tail_kg is None:
+            object.__setattr__(self, "past_tail_kg", np.zeros_like(np.asarray(self.cut_kg, dtype=float)))
 
 
 @runtime_checkable
@@ -347,10 +364,16 @@ class LoadProvider(Protocol):
         """∫M dx of each row [kg]."""
 
     def piece(self, state, piece: Piece, *, assemble: bool = True) -> PieceOutcome:
-        """Solve one piece from ``state``."""
+        """Solve one piece from ``state`` (v_j < 0 in every row: the mirror rule of :mod:`.reversal`)."""
 
     def profile(self, state) -> np.ndarray:
         """M at the cell centres of the scenario's grid [kg/m], shape (n, cells)."""
+
+    def mirror(self, state) -> object:
+        """The load on the mirrored face, M′(x′) = M(L − x′), in the provider's own representation."""
+
+    def mirrored(self, mech: MechParams) -> "LoadProvider":
+        """The same provider on the mirrored face: mechanics ``mech``, observers seeing the real face."""
 
 
 def pass_pieces(c: CutParams, direction: int, haulage_speed_m_per_s, chain_speed_m_per_s,

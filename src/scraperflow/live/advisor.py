@@ -12,7 +12,9 @@ the same numbers as real time.
 
 A sample with the chain stopped (v_j = 0) is good: the load stands still while the chain stands,
 and the shearer may not cut meanwhile (refused as implausible). A negative chain speed (the chain
-in reverse) is refused with :attr:`InputStatus.CHAIN_REVERSE`: front tracking needs v_j > 0.
+in reverse) is refused with :attr:`InputStatus.CHAIN_REVERSE`: the advisor calls
+:func:`~scraperflow.coalflow.front_tracking.front_piece`, which runs forward pieces only (the load
+providers honour a reversed :class:`~scraperflow.coalflow.path.Piece`, :mod:`~scraperflow.coalflow.reversal`).
 
 A sample that is out of order, stale, non-finite or off the face is refused with a Bad
 :class:`InputStatus` and the state is held: the next good sample continues from the last good one.
@@ -57,8 +59,8 @@ class InputStatus(Enum):
     MODEL_ERROR = "model_error"
     #: a VFD frequency or motor current whose conversion needs a scenario key that is not set
     MISSING_SCENARIO_KEY = "missing_scenario_key"
-    #: a negative chain speed: the chain runs in reverse, which the model refuses (front tracking
-    #: needs v_j > 0: coal travels towards the head only)
+    #: a negative chain speed: the chain runs in reverse, which the advisor refuses (its
+    #: ``front_piece`` runs forward pieces only; the load providers honour a reversed Piece)
     CHAIN_REVERSE = "chain_reverse"
 
     @property

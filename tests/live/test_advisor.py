@@ -151,7 +151,6 @@ def test_recommendation_ramps_down_at_most_a_max(scenario):
     (Sample(10.0, 330.0, math.nan), InputStatus.NON_FINITE),
     (Sample(10.0, math.inf, 0.6), InputStatus.NON_FINITE),
     (Sample(10.0, 330.0, 0.6, math.nan), InputStatus.NON_FINITE),
-    (Sample(10.0, 330.0, -0.6), InputStatus.CHAIN_REVERSE),
     (Sample(10.0, 341.0, 0.6), InputStatus.OFF_FACE),
     (Sample(10.0, -2.0, 0.6), InputStatus.OFF_FACE),
     (Sample(4.0, 330.0, 0.6), InputStatus.OUT_OF_ORDER),

@@ -1,4 +1,4 @@
-"""AFCState from the reported chain speed: STOPPED at 0, RUNNING, REVERSE (refused: the model needs v_j > 0)."""
+"""AFCState from the reported chain speed: STOPPED at 0, RUNNING, REVERSE (the load providers' mirror rule)."""
 
 from __future__ import annotations
 
@@ -51,13 +51,31 @@ def test_a_stopped_chain_holds_the_load_and_draws_no_power():
     np.testing.assert_array_equal(cut.load_kg_per_m, held.load_kg_per_m)
 
 
-def test_a_reversing_chain_is_refused_with_the_state_held():
+def _centre_m(a):
+    return float(np.sum(a.grid_m * a.load_kg_per_m) / np.sum(a.load_kg_per_m))
+
+
+def test_a_reversing_chain_runs_the_load_back_past_the_tail():
+    """AFCState REVERSE: the chain runs the load toward the tail (zero-order hold: the piece after a
+    negative report runs reversed), the coal carried past the tail leaves the conveyor and is counted,
+    never delivered; the drives still draw power; then forward again."""
     adv = advisor_for(case_study())
     before = _cutting(adv)
-    r = adv.step(Sample(before.time_s + 1, 340.0 - 0.1 * (before.time_s + 1), -0.6))
-    assert r.status is InputStatus.CHAIN_REVERSE and r.status.is_bad
-    assert r.pass_energy_kwh == before.pass_energy_kwh
-    np.testing.assert_array_equal(r.load_kg_per_m, before.load_kg_per_m)
+    t0, x = before.time_s, 340.0 - 0.1 * before.time_s
+    rev = adv.step(Sample(t0 + 1, x, -0.6))  # the shearer stops; this piece still ran forward at 0.6
+    assert rev.status is InputStatus.GOOD and rev.past_tail_t == 0.0
+    back = adv.step(Sample(t0 + 61, x, -0.6))  # a minute in reverse: 36 m of chain toward the tail
+    assert back.status is InputStatus.GOOD and back.predicted_power_w > 0
+    assert back.pass_energy_kwh > rev.pass_energy_kwh and back.pass_coal_t == rev.pass_coal_t
+    assert back.coal_on_conveyor_t == pytest.approx(rev.coal_on_conveyor_t, rel=1e-12)  # nothing reached the tail
+    shift = _centre_m(rev) - _centre_m(back)
+    assert 0.749 * 36.0 - 1.0 <= shift <= 36.0 + 1.0  # the coal runs back at β v_j … v_j (flight spill)
+    gone = adv.step(Sample(t0 + 1000, x, 0.6))  # 939 s more in reverse: β v_j t > 340 m, all past the tail
+    assert gone.status is InputStatus.GOOD
+    assert gone.coal_on_conveyor_t == pytest.approx(0.0, abs=1e-12)
+    assert gone.past_tail_t == pytest.approx(rev.coal_on_conveyor_t, rel=1e-12)  # mass: all of it, counted once
+    fwd = adv.step(Sample(t0 + 1010, x - 1.0, 0.6))  # forward again, cutting
+    assert fwd.status is InputStatus.GOOD and fwd.coal_on_conveyor_t > 0 and fwd.past_tail_t == gone.past_tail_t
 
 
 def test_afc_state_over_opc_ua():
@@ -79,5 +97,5 @@ def test_afc_state_over_opc_ua():
     states = [s for s, _, _ in out]
     assert states == [AFC_STATES[n] for n in ("RUNNING", "RUNNING", "STOPPED", "STOPPED", "REVERSE", "RUNNING")]
     assert out[3][1] == "good"
-    assert out[4][1] == "chain_reverse" and out[4][2] == ua.StatusCodes.BadOutOfRange
+    assert out[4][1] == "good" and out[4][2] == ua.StatusCodes.Good  # honoured: the mirror rule
     assert out[5][1] == "good"

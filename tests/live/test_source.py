@@ -207,9 +207,17 @@ def test_serve_source_as_a_process(tmp_path):
                 mine.call(publish(k))
                 time.sleep(0.3)
 
+            last = (epoch + timedelta(seconds=4)).timestamp()
+
             async def read():
+                # the server pulls the source asynchronously: wait (a loaded machine) until the last sample is in
                 async with LiveClient(ep, mode=Mode.NONE) as c:
-                    return await c.advice()
+                    for _ in range(100):
+                        adv = await c.advice()
+                        if adv["ModelTime"] >= last - 1e-6:
+                            break
+                        await asyncio.sleep(0.1)
+                    return adv
 
             adv = asyncio.run(asyncio.wait_for(read(), 30))
             srv.send_signal(signal.SIGTERM)

@@ -4,17 +4,17 @@ Pure: no I/O, no clock. Each good telemetry sample closes one piece of the shear
 previous good sample to this one, in **event time** (the samples' source timestamps): the
 shearer moved from x_{k−1} to x_k (σ and v_q = |Δx|/Δt from the two positions), the chain ran at
 the speed reported at t_{k−1} (zero-order hold: a drive runs at its last set speed until the next
-report). The piece is solved exactly by front tracking
-(:func:`~scraperflow.coalflow.front_tracking.front_piece`, full web ω = 1) from the state the last
-piece left, and its :class:`~scraperflow.coalflow.history.LoadHistory` goes through the one pass
-assembly (:func:`~scraperflow.passmodel.assemble_direction`). A replay at any speed therefore gives
-the same numbers as real time.
+report). The piece (a :class:`~scraperflow.coalflow.path.Piece`, full web ω = 1) is solved exactly
+by the front-tracking load provider (:class:`~scraperflow.coalflow.front_tracking.FrontTracking`, the
+one path model of every command) from the state the last piece left, with the one pass assembly. A
+replay at any speed therefore gives the same numbers as real time.
 
 A sample with the chain stopped (v_j = 0) is good: the load stands still while the chain stands,
 and the shearer may not cut meanwhile (refused as implausible). A negative chain speed (the chain
-in reverse) is refused with :attr:`InputStatus.CHAIN_REVERSE`: the advisor calls
-:func:`~scraperflow.coalflow.front_tracking.front_piece`, which runs forward pieces only (the load
-providers honour a reversed :class:`~scraperflow.coalflow.path.Piece`, :mod:`~scraperflow.coalflow.reversal`).
+in reverse, AFCState REVERSE) is good: the provider solves the reversed piece by the mirror rule
+(:mod:`~scraperflow.coalflow.reversal`); the load runs toward the tail, the coal carried past the
+tail leaves the conveyor (``Advice.past_tail_t``), and the load-following target holds no new coal
+(the shearer's coal runs back, not to the head).
 
 A sample that is out of order, stale, non-finite or off the face is refused with a Bad
 :class:`InputStatus` and the state is held: the next good sample continues from the last good one.
@@ -34,11 +34,12 @@ from enum import Enum
 import numpy as np
 
 from scraperflow import checks
-from scraperflow.coalflow.front_tracking import FrontLoad, check_supported, front_piece
+from scraperflow.coalflow.front_tracking import FrontLoad, FrontTracking, check_supported
+from scraperflow.coalflow.path import Piece
 from scraperflow.cycle.schedule import LoadFollowing, required_chain_speed_m_per_s
 from scraperflow.errors import InfeasibleSpeedError
 from scraperflow.params import CutParams, MechParams
-from scraperflow.passmodel import assemble_direction, drum_capacity_kg_per_s
+from scraperflow.passmodel import drum_capacity_kg_per_s
 from scraperflow.units import J_PER_KWH, KG_PER_T
 
 
@@ -59,9 +60,6 @@ class InputStatus(Enum):
     MODEL_ERROR = "model_error"
     #: a VFD frequency or motor current whose conversion needs a scenario key that is not set
     MISSING_SCENARIO_KEY = "missing_scenario_key"
-    #: a negative chain speed: the chain runs in reverse, which the advisor refuses (its
-    #: ``front_piece`` runs forward pieces only; the load providers honour a reversed Piece)
-    CHAIN_REVERSE = "chain_reverse"
 
     @property
     def is_bad(self) -> bool:
@@ -177,6 +175,9 @@ class Advice:
         g_cap, g_pow, g_ten, g_drum of the last piece (g ≤ 0 satisfied) [-].
     warnings : tuple of str
         One line per exceeded check.
+    past_tail_t : float
+        Coal a reversed chain carried past the tail since the start [t] (it leaves the conveyor there:
+        there is no discharge at the tail).
     """
 
     time_s: float
@@ -197,6 +198,7 @@ class Advice:
     residual_alarm: bool
     constraints: dict = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+    past_tail_t: float = 0.0
 
 
 class _HoldWindows:
@@ -250,7 +252,9 @@ class Advisor:
         self.grid_m = (np.arange(n) + 0.5) * (L / n)
         self.per_m = cut.web_depth_m * cut.mining_height_m * cut.density_kg_per_m3 * cut.recovery_rate
         self.web_knots = ((0.0, 1.0), (L, 1.0))
+        self.provider = FrontTracking(cut, mech)
         self.state = FrontLoad.empty(1, L)
+        self._past_tail_kg = 0.0
         self._last: Sample | None = None
         self._last_x = math.nan
         self._direction = 0  # last direction of travel (0: never moved)
@@ -277,8 +281,6 @@ class Advisor:
             return InputStatus.NON_FINITE
         if sample.drum_speed_r_per_s is not None and sample.drum_speed_r_per_s <= 0:
             return InputStatus.NON_FINITE
-        if sample.chain_speed_m_per_s < 0:
-            return InputStatus.CHAIN_REVERSE
         tol = self.s.position_tolerance_m
         if not (-tol <= sample.shearer_position_m <= self.length_m + tol):
             return InputStatus.OFF_FACE
@@ -343,13 +345,13 @@ class Advisor:
         if v_j == 0.0:
             self._hold_stopped(dt, moving)
             return
-        # solve first: a piece the model refuses (InfeasibleSpeedError) leaves every counter as it was
-        res = front_piece(c, p, self.state, direction=sigma, x_start_m=[x0], haulage_speed_m_per_s=[v_q],
-                          chain_speed_m_per_s=[v_j], duration_s=[dt], rate_per_speed_kg_per_m=self.per_m,
-                          web_knots=self.web_knots if moving else (), t0_s=[0.0])  # piece-local time: epoch
-        # timestamps (~1.8e9 s) would cost the quadrature weights 7 digits
-        d = assemble_direction(res.history, p, [v_j])
+        # solve first: a piece the model refuses (InfeasibleSpeedError) leaves every counter as it was;
+        # piece-local time (epoch timestamps, ~1.8e9 s, would cost the quadrature weights 7 digits)
+        pc = Piece.of(sigma, x0, v_q, v_j, dt, 0.0, web_knots=self.web_knots if moving else ())
+        res = self.provider.piece(self.state, pc)  # v_j < 0: the mirror rule (coalflow.reversal)
+        d = res.assembled
         self.state = res.end_state
+        self._past_tail_kg += float(res.past_tail_kg[0])
         if moving:
             if sigma != self._pass_direction:  # a new pass starts when the shearer runs the other way
                 self._pass_direction = sigma
@@ -377,7 +379,7 @@ class Advisor:
         self._warnings = tuple(_WARNING[k].format(g=v) for k, v in g.items() if v > 0)
         # load-following target (§14): v_need while loading, held while that coal is on the conveyor
         t1 = float(now.time_s)
-        if moving:
+        if moving and v_j > 0:
             need = float(required_chain_speed_m_per_s(c.closure, rate, v_q, sigma, lf.target_load_kg_per_m,
                                                       v_low=lf.chain_speed_min_m_per_s,
                                                       v_high=lf.chain_speed_max_m_per_s))
@@ -427,7 +429,8 @@ class Advisor:
             predicted_power_w=self._power_w, pass_energy_kwh=e_kwh, pass_coal_t=coal_t,
             specific_energy_kwh_per_t=e_kwh / coal_t if coal_t > 0 else math.nan,
             pass_direction=self._pass_direction, residual_w=self._residual, residual_mean_w=mean,
-            residual_alarm=alarm, constraints=dict(self._constraints), warnings=warnings)
+            residual_alarm=alarm, constraints=dict(self._constraints), warnings=warnings,
+            past_tail_t=self._past_tail_kg / KG_PER_T)
 
 
 _WARNING = {

@@ -64,8 +64,7 @@ _BAD = {InputStatus.NON_FINITE: ua.StatusCodes.BadOutOfRange, InputStatus.OFF_FA
         InputStatus.OUT_OF_ORDER: ua.StatusCodes.BadInvalidTimestamp,
         InputStatus.STALE: ua.StatusCodes.BadInvalidTimestamp, InputStatus.IMPLAUSIBLE: ua.StatusCodes.BadOutOfRange,
         InputStatus.MODEL_ERROR: ua.StatusCodes.BadInternalError,
-        InputStatus.MISSING_SCENARIO_KEY: ua.StatusCodes.BadConfigurationError,
-        InputStatus.CHAIN_REVERSE: ua.StatusCodes.BadOutOfRange}
+        InputStatus.MISSING_SCENARIO_KEY: ua.StatusCodes.BadConfigurationError}
 
 
 def afc_state(chain_speed_m_per_s: float) -> int:
@@ -121,6 +120,8 @@ VARIABLES = (
     Var("Advice", "LoadProfile", "kg/m", ua.VariantType.Double, [0.0], "advice", array=True, description="estimated load M(x)"),
     Var("Advice", "LoadProfileGrid", "m", ua.VariantType.Double, [0.0], "advice", array=True, description="positions of LoadProfile"),
     Var("Advice", "CoalOnConveyor", "t", ua.VariantType.Double, 0.0, "advice"),
+    Var("Advice", "CoalPastTail", "t", ua.VariantType.Double, 0.0, "advice",
+        description="coal a reversed chain carried past the tail since the start (it leaves the conveyor there)"),
     Var("Advice", "TroughUtilisation", "%", ua.VariantType.Double, 0.0, "advice"),
     Var("Advice", "RecommendedChainSpeed", "m/s", ua.VariantType.Double, math.nan, "advice", description="load-following chain speed (MODEL §14)"),
     Var("Advice", "PredictedPower", "kW", ua.VariantType.Double, math.nan, "advice"),
@@ -395,7 +396,8 @@ class LiveServer:
         for name, value in (
                 ("AFCState", state), ("Load", a.trough_utilisation_pct),
                 ("LoadProfile", [float(m) for m in a.load_kg_per_m]), ("LoadProfileGrid", [float(x) for x in a.grid_m]),
-                ("CoalOnConveyor", a.coal_on_conveyor_t), ("TroughUtilisation", a.trough_utilisation_pct),
+                ("CoalOnConveyor", a.coal_on_conveyor_t), ("CoalPastTail", a.past_tail_t),
+                ("TroughUtilisation", a.trough_utilisation_pct),
                 ("RecommendedChainSpeed", a.recommended_chain_speed_m_per_s), ("PredictedPower", kw(a.predicted_power_w)),
                 ("PassEnergy", a.pass_energy_kwh), ("PassCoal", a.pass_coal_t),
                 ("SpecificEnergy", a.specific_energy_kwh_per_t), ("PowerResidual", kw(a.residual_w)),

@@ -61,10 +61,20 @@ def main() -> None:
             ev = r.front
             ax.scatter(ev.sa_mm2 if hasattr(ev, "sa_mm2") else ev.f[:, 0], ev.energy_j / 1e9, s=10, color=colour,
                        label=model.replace("_", " "))
+            groups: list[tuple[list[str], float, float]] = []  # points that coincide share one label
             for name in ("A", "B", "C"):
                 p = getattr(r.points, name.lower())
-                ax.annotate(name, (p.sa_mm2, p.energy_j / 1e9), color=colour, fontsize=9,
-                            xytext=(4, 4), textcoords="offset points")
+                for names, sa, e in groups:
+                    if abs(p.sa_mm2 - sa) <= 1.0 and abs(p.energy_j / 1e9 - e) <= 2e-3:
+                        names.append(name)
+                        break
+                else:
+                    groups.append(([name], p.sa_mm2, p.energy_j / 1e9))
+            for names, sa, e in groups:
+                ax.annotate(" = ".join(names), (sa, e), color=colour, fontsize=9, xytext=(4, 4),
+                            textcoords="offset points")
+            for name in ("A", "B", "C"):
+                p = getattr(r.points, name.lower())
                 rows.append((title, model, name, p.haulage_speed_m_per_min, p.chain_speed_m_per_min,
                              p.drum_speed_r_per_min, p.energy_j / 1e9, p.sa_mm2, p.specific_energy_kwh_per_t,
                              p.mean_inflow_t_per_h, ", ".join(f"{v} {side}" for v, side in p.on_bounds) or "–",

@@ -200,14 +200,15 @@ class PassSummary:
 
 def constraints_of(p: MechParams, capacity_load_kg_per_m, peak_electrical_power_w, max_chain_tension_n,
                    drum_rate_kg_per_s, drum_capacity_kg_per_s) -> Constraints:
-    """The four checks of §6.4 from a run's totals: the one place they are built (pass, stage, cycle).
+    """The four checks of §6.4 from a run's totals: the one place they are built (pass, stage, cycle, live).
 
     Parameters
     ----------
     p : MechParams
     capacity_load_kg_per_m : array_like
-        The load g_cap checks [kg/m]: q_σ for a pass from an empty conveyor, the peak load
-        (max over x and t, carried coal included) for a cycle stage; inf or NaN when unbounded.
+        The load g_cap checks [kg/m]: the peak load outside the loading zones over the path (a pass,
+        a cycle stage with its carried coal: the one definition, docs/model.md §6.4); inf or NaN
+        when unbounded.
     peak_electrical_power_w, max_chain_tension_n : array_like
         max P_el [W] and max S_max [N].
     drum_rate_kg_per_s, drum_capacity_kg_per_s : array_like

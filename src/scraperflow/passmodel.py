@@ -230,6 +230,50 @@ def constraints_of(p: MechParams, capacity_load_kg_per_m, peak_electrical_power_
     )
 
 
+@dataclass(frozen=True)
+class RunChecks:
+    """The checks of one run (a pass, or a cycle stage) and what they compare (arrays of shape (n,))."""
+
+    steady_load_kg_per_m: np.ndarray
+    drum_rate_kg_per_s: np.ndarray
+    drum_capacity_kg_per_s: np.ndarray
+    constraints: Constraints
+
+
+def run_checks(c: CutParams, p: MechParams, directions, cut_rate_kg_per_s, chain_speed_m_per_s, haulage_speed_m_per_s,
+               drum_speed_r_per_s, peak_load_kg_per_m, peak_electrical_power_w, max_chain_tension_n) -> RunChecks:
+    """Every check of §6.4 of one run from its peaks: the one aggregate of the checks of a pass and a stage.
+
+    Parameters
+    ----------
+    c, p : CutParams, MechParams
+    directions : sequence of int
+        The directions σ the shearer cuts in during the run (a pass: ``c.directions``; a stage: its σ).
+    cut_rate_kg_per_s : array_like
+        The largest cutting rate Q̄ ω of the run [kg/s] (0: nothing cut).
+    chain_speed_m_per_s, haulage_speed_m_per_s, drum_speed_r_per_s : array_like
+        The run's slowest chain speed [m/s], its haulage speed [m/s] and drum speed [r/s].
+    peak_load_kg_per_m, peak_electrical_power_w, max_chain_tension_n : array_like
+        The provider's peak load outside the loading zones [kg/m], max P_el [W], max S_max [N].
+
+    Returns
+    -------
+    RunChecks
+        With the steady load behind the shearer q_σ (the worse direction; inf where it grows
+        without bound) reported beside the checked peak; g_cap = 10 where q_σ is unbounded.
+    """
+    rate = np.asarray(cut_rate_kg_per_s, dtype=float)
+    steady = np.max([steady_load_behind_shearer_kg_per_m(c, rate, chain_speed_m_per_s, haulage_speed_m_per_s, s)
+                     for s in directions], axis=0)
+    n = np.broadcast(rate, np.asarray(peak_load_kg_per_m)).shape
+    steady = np.broadcast_to(steady, n).astype(float)
+    drum_rate = np.broadcast_to(rate * max(c.front_share, 1.0 - c.front_share), n).astype(float)
+    drum_cap = np.broadcast_to(drum_capacity_kg_per_s(c, drum_speed_r_per_s), n).astype(float)
+    load = np.where(np.isfinite(steady), np.asarray(peak_load_kg_per_m, dtype=float), np.inf)
+    cons = constraints_of(p, load, peak_electrical_power_w, max_chain_tension_n, drum_rate, drum_cap)
+    return RunChecks(steady, drum_rate, drum_cap, cons)
+
+
 def drum_capacity_kg_per_s(c: CutParams, drum_speed_r_per_s):
     """Drum loading capacity ρ_b V_i(n) [kg/s] (§2.3)."""
     return c.bulk_density_kg_per_m3 * cutting.drum_loading_capacity_m3_per_s(
@@ -267,15 +311,14 @@ def summarise(directions: list[DirectionTotals], c: CutParams, p: MechParams, ha
     peak_el = np.max([d.peak_electrical_power_w for d in directions], axis=0)
     s_max = np.max([d.max_chain_tension_n for d in directions], axis=0)
     shift = np.max([d.max_pretension_shift_n for d in directions], axis=0)
-    steady = np.max([steady_load_behind_shearer_kg_per_m(c, rate, v_j, v_q, s) for s in c.directions], axis=0)
+    chk = run_checks(c, p, c.directions, rate, v_j, v_q, n_d, peak_load_kg_per_m, peak_el, s_max)
+    steady, drum_rate, drum_cap, cons = chk.steady_load_kg_per_m, chk.drum_rate_kg_per_s, chk.drum_capacity_kg_per_s, \
+        chk.constraints
     peak_load = np.where(np.isfinite(steady), np.asarray(peak_load_kg_per_m, dtype=float), np.nan)
     t_pass = c.length_m / v_q
     coal = rate * t_pass
-    drum_cap = drum_capacity_kg_per_s(c, n_d)
-    drum_rate = rate * max(c.front_share, 1.0 - c.front_share)
     tension = dict(chain_count=p.chain_count, load_share_factor=p.chain_load_share_factor,
                    breaking_load_n=p.chain_breaking_load_n)
-    cons = constraints_of(p, np.where(np.isfinite(steady), peak_load, np.inf), peak_el, s_max, drum_rate, drum_cap)
     return PassSummary(
         haulage_speed_m_per_s=v_q, chain_speed_m_per_s=v_j, drum_speed_r_per_s=n_d,
         energy_j=energy, energy_kwh=energy / J_PER_KWH,

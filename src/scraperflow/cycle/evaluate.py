@@ -37,11 +37,11 @@ import numpy as np
 
 from scraperflow import checks
 from scraperflow.coalflow.front_tracking import FrontTracking, Tracking
-from scraperflow.coalflow.history import slowest_coal_speed_m_per_s, steady_load_behind_shearer_kg_per_m
+from scraperflow.coalflow.history import slowest_coal_speed_m_per_s
 from scraperflow.coalflow.path import LoadProvider, Piece, PieceOutcome
 from scraperflow.cycle.stages import Stage, StageKind, stage_start_times_s
 from scraperflow.params import CutParams, MechParams
-from scraperflow.passmodel import Constraints, constraints_of, drum_capacity_kg_per_s
+from scraperflow.passmodel import Constraints, run_checks
 from scraperflow.units import J_PER_KWH, KG_PER_T
 
 
@@ -384,22 +384,22 @@ def _stage_totals(st: Stage, sp: StageSpeeds, sig: int, a: dict, c: CutParams, p
     idle = st.kind is StageKind.IDLE
     per_m = c.web_depth_m * c.mining_height_m * c.density_kg_per_m3 * c.recovery_rate  # Q̄/v_q [kg/m]
     omega_max = max((w for _, w in (() if idle else st.web_knots)), default=0.0)
-    rate = per_m * (np.zeros(n) if idle else sp.haulage_speed_m_per_s) * omega_max
-    # Q̄/(ξ v_j − σ v_q) with the constant ratio, the root of f(q) − σ v_q q = Q̄ with flight spill (§3.3c, §3.5)
-    steady = steady_load_behind_shearer_kg_per_m(c, rate, sp.min_chain_speed(n),
-                                                 0.0 if idle else sp.haulage_speed_m_per_s, sig)
-    drum_rate = rate * max(c.front_share, 1.0 - c.front_share)
-    drum_cap = np.broadcast_to(drum_capacity_kg_per_s(c, sp.drum_speed_r_per_s), (n,)).astype(float)
-    cons = constraints_of(p, a["load"], a["peak"], a["s_max"], drum_rate, drum_cap)
+    rate = np.broadcast_to(per_m * (np.zeros(n) if idle else sp.haulage_speed_m_per_s) * omega_max, (n,))
+    # the one aggregate of the checks (passmodel.run_checks): g_cap on the peak load outside the loading zones,
+    # the steady load behind the shearer beside it (Q̄/(ξ v_j − σ v_q), or the flight-spill root; §3.3c, §3.5)
+    chk = run_checks(c, p, (sig,), rate, sp.min_chain_speed(n), 0.0 if idle else sp.haulage_speed_m_per_s,
+                     sp.drum_speed_r_per_s, a["load"], a["peak"], a["s_max"])
+    steady, drum_rate, drum_cap, cons = chk.steady_load_kg_per_m, chk.drum_rate_kg_per_s, chk.drum_capacity_kg_per_s, \
+        chk.constraints
     return StageTotals(name=st.name, kind=st.kind, t0_s=a["t0"], duration_s=a["duration"], coal_cut_kg=a["cut"],
                        delivered_kg=a["delivered"], lost_kg=a["lost"], stored_start_kg=a["start"],
                        stored_end_kg=a["end"], energy_j=a["energy"], no_load_energy_j=a["no_load"],
                        peak_electrical_power_w=a["peak"], max_chain_tension_n=a["s_max"],
                        max_pretension_shift_n=a["shift"], peak_load_kg_per_m=a["load"],
-                       steady_load_kg_per_m=np.broadcast_to(steady, (n,)).astype(float),
+                       steady_load_kg_per_m=steady,
                        chain_speed_min_m_per_s=np.asarray(sp.min_chain_speed(n), dtype=float),
                        chain_speed_max_m_per_s=np.asarray(sp.max_chain_speed(n), dtype=float),
-                       max_drum_rate_kg_per_s=np.broadcast_to(drum_rate, (n,)).astype(float),
+                       max_drum_rate_kg_per_s=drum_rate,
                        drum_capacity_kg_per_s=drum_cap, constraints=cons)
 
 

@@ -33,13 +33,12 @@ from enum import Enum
 
 import numpy as np
 
-from scraperflow import checks
 from scraperflow.coalflow.front_tracking import FrontLoad, FrontTracking, check_supported
 from scraperflow.coalflow.path import Piece
 from scraperflow.cycle.schedule import LoadFollowing, required_chain_speed_m_per_s
 from scraperflow.errors import InfeasibleSpeedError
 from scraperflow.params import CutParams, MechParams
-from scraperflow.passmodel import drum_capacity_kg_per_s
+from scraperflow.passmodel import run_checks
 from scraperflow.units import J_PER_KWH, KG_PER_T
 
 
@@ -364,17 +363,10 @@ class Advisor:
         # §6.4 checks of the piece
         n_d = now.drum_speed_r_per_s if now.drum_speed_r_per_s is not None else self.s.drum_speed_r_per_s
         rate = self.per_m * v_q
-        drum_rate = rate * max(c.front_share, 1.0 - c.front_share)
-        g = {
-            "g_cap": float(checks.g_capacity(res.peak_load_kg_per_m[0], p.trough_capacity_kg_per_m)),
-            "g_pow": float(checks.g_power(d.totals.peak_electrical_power_w[0],
-                                          spare_power_coefficient=p.spare_power_coefficient,
-                                          drive_count=p.drive_count, drive_rated_power_w=p.drive_rated_power_w)),
-            "g_ten": float(checks.g_tension(d.totals.max_chain_tension_n[0], safety_factor_min=p.chain_safety_factor_min,
-                                            chain_count=p.chain_count, load_share_factor=p.chain_load_share_factor,
-                                            breaking_load_n=p.chain_breaking_load_n)),
-            "g_drum": float(checks.g_drum(drum_rate, 1.0, drum_capacity_kg_per_s(c, n_d))),
-        }
+        # the one aggregate of the checks of a run (passmodel.run_checks), as every command builds them
+        chk = run_checks(c, p, (sigma,), rate, abs(v_j), v_q, n_d, res.peak_load_kg_per_m,
+                         d.totals.peak_electrical_power_w, d.totals.max_chain_tension_n)
+        g = chk.constraints.as_dict()
         self._constraints = g
         self._warnings = tuple(_WARNING[k].format(g=v) for k, v in g.items() if v > 0)
         # load-following target (§14): v_need while loading, held while that coal is on the conveyor

@@ -331,9 +331,11 @@ def evaluate_params_batch(c: CutParams, p: MechParams, haulage_speed_m_per_s, ch
     Per direction σ: the pass path (:func:`~scraperflow.coalflow.path.pass_pieces`) of the feasible
     rows (v_slow − σ v_q > 0) from an empty conveyor through :class:`FrontTracking`, each piece
     assembled with its own v_j, the pieces' totals chained; then :func:`~scraperflow.passmodel.summarise`.
-    The load integrals are exact at the nodes and linear between them; F_z(t) also carries their
-    products with the snake-bend position, so the trapezoid rule on nodes at most 5 m of shearer
-    travel apart carries W to < 1e-6 (tests/coalflow/test_fast_pass.py).
+    Only the totals are kept (:meth:`FrontTracking.piece_totals`, fused with the kernel's nodes,
+    :mod:`scraperflow.coalflow._ft_assembly`). The load integrals are exact at the nodes and linear
+    between them; F_z is affine in them and in the snake-bend section, which has a kink where it meets
+    a face end (σ = −1: x_s = L − L_b), so the trapezoid rule on nodes at most 5 m of shearer travel
+    apart carries W to < 1e-6 (5e-7 measured; tests/coalflow/test_fast_pass.py).
     """
     vq, vj, nd = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float))
                                        for a in (haulage_speed_m_per_s, chain_speed_m_per_s, drum_speed_r_per_s)))
@@ -369,9 +371,10 @@ def _direction_totals(provider: FrontTracking, c: CutParams, sigma: int, vq, vj,
         state, pieces = provider.empty(sel.size), []
         peak[sel] = 0.0
         for pc in pass_pieces(c, sigma, vq[sel], vj[sel], nd[sel]):
-            out = provider.piece(state, pc)
+            fused = provider.piece_totals(state, pc)  # the totals without (rows × nodes) histories
+            out, tot = fused if fused is not None else (lambda o: (o, o.assembled.totals))(provider.piece(state, pc))
             state = out.end_state
-            pieces.append(out.assembled.totals)
+            pieces.append(tot)
             peak[sel] = np.maximum(peak[sel], out.peak_load_kg_per_m)
         parts.append(DirectionTotals.chain(pieces))
         where.append(sel)

@@ -37,11 +37,14 @@ candidates run on threads over disjoint row ranges (the kernel releases the GIL)
 from __future__ import annotations
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
+from scraperflow.coalflow import _ft_assembly as _asm
 from scraperflow.coalflow import _ft_kernel as _k
 from scraperflow.coalflow.history import LoadHistory, trapezoid_weights_s
 from scraperflow.coalflow.transport import DEFAULT_ONSET_SEGMENTS, FlightSpill
@@ -49,7 +52,7 @@ from scraperflow.errors import InfeasibleSpeedError, UnsupportedSettingError
 from scraperflow.mechanics import resistance as rz
 from scraperflow.mechanics.tension import LoadIntegrals, lateral_height_m
 from scraperflow.params import CutParams, LateralHeightMode, MechParams, Scheme, TransportModel
-from scraperflow.passmodel import assemble_direction
+from scraperflow.passmodel import DirectionTotals, assemble_direction
 
 #: Point sub-sources per drum over its loading zone (1: the zone's centroid).
 DEFAULT_SUB_SOURCES = 1
@@ -65,20 +68,25 @@ _THREADS = max(1, int(os.environ.get("SCRAPERFLOW_THREADS", os.cpu_count() or 1)
 _MIN_ROWS_PER_THREAD = 16
 _POOL: ThreadPoolExecutor | None = None
 _WALLS = 1024
+_NODES = 4096
 
 
-def _run_batch(args, n: int) -> None:
-    """The kernel over rows 0 … n − 1, split into contiguous ranges over the threads."""
+def _run_threads(fn, n: int) -> None:
+    """fn(a, b) over rows 0 … n − 1, split into contiguous ranges over the threads."""
     global _POOL
     k = min(_THREADS, max(1, n // _MIN_ROWS_PER_THREAD))
     if k == 1:
-        _k.batch(*args, 0, n)
+        fn(0, n)
         return
     if _POOL is None:
         _POOL = ThreadPoolExecutor(max_workers=_THREADS, thread_name_prefix="scraperflow-ft")
     edges = np.linspace(0, n, k + 1).astype(int)
-    list(_POOL.map(lambda ab: _k.batch(*args, int(ab[0]), int(ab[1])), zip(edges[:-1], edges[1:])))
-_NODES = 4096
+    list(_POOL.map(lambda ab: fn(int(ab[0]), int(ab[1])), zip(edges[:-1], edges[1:])))
+
+
+def _run_batch(args, n: int) -> None:
+    """The kernel over rows 0 … n − 1, split into contiguous ranges over the threads."""
+    _run_threads(lambda a, b: _k.batch(*args, a, b), n)
 
 
 def closure(cut: CutParams) -> FlightSpill:
@@ -194,6 +202,68 @@ class Tracking:
     max_node_dx_m: float = DEFAULT_NODE_DX_M
 
 
+def _kernel_inputs(cut: CutParams, p: MechParams, state: FrontLoad, direction: int, x_start_m, haulage_speed_m_per_s,
+                   chain_speed_m_per_s, duration_s, rate_per_speed_kg_per_m, web_knots, tracking: Tracking,
+                   closure_override):
+    """The kernel's arguments common to the rows, and the per-row x_s0 [m], v_q [m/s], v_j [m/s], T [s], moving."""
+    check_supported(cut, p)
+    clo = closure(cut) if closure_override is None else closure_override
+    bm, bp, sl = clo.breakpoints(tracking.onset_segments)
+    n = state.rows
+    L = float(cut.length_m)
+    x0 = np.ascontiguousarray(np.broadcast_to(np.asarray(x_start_m, dtype=float), (n,)))
+    vq = np.ascontiguousarray(np.broadcast_to(np.asarray(haulage_speed_m_per_s, dtype=float), (n,)))
+    vj = np.ascontiguousarray(np.broadcast_to(np.asarray(chain_speed_m_per_s, dtype=float), (n,)))
+    T = np.ascontiguousarray(np.broadcast_to(np.asarray(duration_s, dtype=float), (n,)))
+    if not (np.all(np.isfinite(vj)) and np.all(vj > 0)):
+        raise InfeasibleSpeedError("chain_speed_m_per_min [m/min] must be finite and > 0")
+    idle = not bool(np.all(vq > 0))
+    if idle and np.any(vq > 0):
+        raise ValueError("a piece is idle (v_q = 0) for all candidates or for none")
+    moving = (not idle) and bool(web_knots) and any(w > 0 for _, w in web_knots)
+    k = sorted(web_knots)
+    web_x = np.array([a for a, _ in k], dtype=float)
+    web_w = np.array([b for _, b in k], dtype=float)
+    if cut.drum_spacing_m > 0:
+        shares = np.array([cut.front_share, 1.0 - cut.front_share])
+    else:
+        shares = np.array([1.0])
+    bend_offset = 0.0 if direction == -1 else -float(p.snake_length_m)
+    # h = min(M/(ρ_b b_p), h_cap) ("bed"); area 0 tells the kernel the paper's "plate", h = h_cap·1[M > 0]
+    area = p.bulk_density_kg_per_m3 * p.pan_inner_width_m if p.lateral_height_mode is LateralHeightMode.BED else 0.0
+    cap = p.pan_height_m
+
+    head = (bm, bp, sl, L, 0.5 * float(cut.drum_spacing_m), float(cut.zone_width_m), shares, int(tracking.sub_sources),
+            int(direction), bend_offset, area, cap, float(rate_per_speed_kg_per_m), web_x, web_w,
+            float(tracking.d_omega_max), float(tracking.max_node_dx_m))
+    return head, x0, vq, vj, T, moving
+
+
+def _start_load(state: FrontLoad, walls: int):
+    """The start load as the kernel takes it, and the end-load arrays for ``walls`` walls a row."""
+    n, f_in = state.rows, state.positions_m.shape[1]
+    in_pos = np.zeros((n, max(f_in, 1)))
+    in_pos[:, :f_in] = state.positions_m
+    in_val = np.zeros((n, max(f_in, 1) + 1))
+    in_val[:, :f_in + 1] = state.states_kg_per_m
+    return in_pos, in_val, state.count.astype(np.int64), np.empty((n, walls)), np.empty((n, walls + 1))
+
+
+def _raise_no_root(status) -> None:
+    if np.any(status == _k.NO_ROOT):
+        raise InfeasibleSpeedError("no steady load behind the shearer: the slowest coal speed does not exceed the "
+                                   "haulage speed (cutting with the chain)")
+
+
+def _end_load(out_pos, out_val, n_out, L: float) -> FrontLoad:
+    """The kernel's end load, cut to the widest row and zero beyond each row's walls."""
+    f = max(int(n_out.max(initial=0)), 1)
+    live = np.arange(f)[None, :] < n_out[:, None]
+    pos = np.where(live, out_pos[:, :f], 0.0)
+    val = np.where(np.arange(f + 1)[None, :] <= n_out[:, None], out_val[:, :f + 1], 0.0)
+    return FrontLoad(np.ascontiguousarray(pos), np.ascontiguousarray(val), n_out, L)
+
+
 def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: int, x_start_m, haulage_speed_m_per_s,
                 chain_speed_m_per_s, duration_s, rate_per_speed_kg_per_m, web_knots=(), t0_s=0.0,
                 with_history: bool = True, tracking: Tracking = Tracking(), closure_override=None):
@@ -231,55 +301,21 @@ def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: i
     InfeasibleSpeedError
         No steady load behind a source (β v_j ≤ σ v_q: the load grows without bound).
     """
-    check_supported(cut, p)
-    clo = closure(cut) if closure_override is None else closure_override
-    bm, bp, sl = clo.breakpoints(tracking.onset_segments)
-    n = state.rows
-    L = float(cut.length_m)
-    x0 = np.ascontiguousarray(np.broadcast_to(np.asarray(x_start_m, dtype=float), (n,)))
-    vq = np.ascontiguousarray(np.broadcast_to(np.asarray(haulage_speed_m_per_s, dtype=float), (n,)))
-    vj = np.ascontiguousarray(np.broadcast_to(np.asarray(chain_speed_m_per_s, dtype=float), (n,)))
-    T = np.ascontiguousarray(np.broadcast_to(np.asarray(duration_s, dtype=float), (n,)))
-    if not (np.all(np.isfinite(vj)) and np.all(vj > 0)):
-        raise InfeasibleSpeedError("chain_speed_m_per_min [m/min] must be finite and > 0")
-    idle = not bool(np.all(vq > 0))
-    if idle and np.any(vq > 0):
-        raise ValueError("a piece is idle (v_q = 0) for all candidates or for none")
-    moving = (not idle) and bool(web_knots) and any(w > 0 for _, w in web_knots)
-    k = sorted(web_knots)
-    web_x = np.array([a for a, _ in k], dtype=float)
-    web_w = np.array([b for _, b in k], dtype=float)
-    if cut.drum_spacing_m > 0:
-        shares = np.array([cut.front_share, 1.0 - cut.front_share])
-    else:
-        shares = np.array([1.0])
-    bend_offset = 0.0 if direction == -1 else -float(p.snake_length_m)
-    # h = min(M/(ρ_b b_p), h_cap) ("bed"); area 0 tells the kernel the paper's "plate", h = h_cap·1[M > 0]
-    area = p.bulk_density_kg_per_m3 * p.pan_inner_width_m if p.lateral_height_mode is LateralHeightMode.BED else 0.0
-    cap = p.pan_height_m
-
-    f_in = state.positions_m.shape[1]
+    head, x0, vq, vj, T, moving = _kernel_inputs(cut, p, state, direction, x_start_m, haulage_speed_m_per_s,
+                                                 chain_speed_m_per_s, duration_s, rate_per_speed_kg_per_m, web_knots,
+                                                 tracking, closure_override)
+    n, L = state.rows, float(cut.length_m)
     walls, nodes = _WALLS, _NODES
     while True:
-        in_pos = np.zeros((n, max(f_in, 1)))
-        in_pos[:, :f_in] = state.positions_m
-        in_val = np.zeros((n, max(f_in, 1) + 1))
-        in_val[:, :f_in + 1] = state.states_kg_per_m
-        out_pos = np.empty((n, walls))
-        out_val = np.empty((n, walls + 1))
+        in_pos, in_val, n_in, out_pos, out_val = _start_load(state, walls)
         n_out = np.zeros(n, dtype=np.int64)
         nt, nm, nh, nmb, nhb, nhead = (np.empty((n, nodes)) for _ in range(6))
         n_nodes = np.zeros(n, dtype=np.int64)
         cut_kg, delivered, peak = np.zeros(n), np.zeros(n), np.zeros(n)
         status = np.zeros(n, dtype=np.int64)
-        _run_batch((bm, bp, sl, L, 0.5 * float(cut.drum_spacing_m), float(cut.zone_width_m), shares,
-                    int(tracking.sub_sources), int(direction), bend_offset, area, cap, float(rate_per_speed_kg_per_m),
-                    web_x, web_w, float(tracking.d_omega_max), float(tracking.max_node_dx_m), x0, vq, vj, T, moving,
-                    in_pos, in_val, state.count.astype(np.int64), out_pos, out_val, n_out, nt, nm, nh, nmb, nhb,
-                    nhead, n_nodes, cut_kg, delivered, peak, status, walls), n)
-        if np.any(status == _k.NO_ROOT):
-            raise InfeasibleSpeedError("no steady load behind the shearer: the slowest coal speed does not exceed the "
-                                       "haulage speed (cutting with the chain)")
+        _run_batch((*head, x0, vq, vj, T, moving, in_pos, in_val, n_in, out_pos, out_val, n_out, nt, nm, nh, nmb,
+                    nhb, nhead, n_nodes, cut_kg, delivered, peak, status, walls), n)
+        _raise_no_root(status)
         if np.any(status == _k.FULL_WALLS):
             walls *= 4
             continue
@@ -287,11 +323,7 @@ def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: i
             nodes *= 4
             continue
         break
-    f = max(int(n_out.max(initial=0)), 1)
-    live = np.arange(walls)[None, :] < n_out[:, None]
-    out_pos = np.where(live, out_pos, 0.0)
-    out_val = np.where(np.arange(walls + 1)[None, :] <= n_out[:, None], out_val, 0.0)
-    end = FrontLoad(np.ascontiguousarray(out_pos[:, :f]), np.ascontiguousarray(out_val[:, :f + 1]), n_out, L)
+    end = _end_load(out_pos, out_val, n_out, L)
     if not with_history:
         return PieceResult(None, end, cut_kg, delivered, peak)
     # pad every row to the longest with its last node (zero-length intervals weigh nothing)
@@ -308,6 +340,118 @@ def front_piece(cut: CutParams, p: MechParams, state: FrontLoad, *, direction: i
     hist = LoadHistory(direction=direction, t_s=tt, weights_s=w, shearer_position_m=x_nodes, bend_lo_m=b_lo,
                        bend_hi_m=b_hi, loads=loads, end_time_s=t0 + T)
     return PieceResult(hist, end, cut_kg, delivered, peak)
+
+
+def front_piece_totals(cut: CutParams, p: MechParams, state: FrontLoad, coef: np.ndarray, *, direction: int,
+                       x_start_m, haulage_speed_m_per_s, chain_speed_m_per_s, duration_s, rate_per_speed_kg_per_m,
+                       web_knots=(), t0_s=0.0, tracking: Tracking = Tracking(), closure_override=None):
+    """:func:`front_piece` and the pass assembly's totals of each row, without the (rows × nodes) history.
+
+    Parameters
+    ----------
+    coef : ndarray, shape (5, 9)
+        The affine resistance model (:func:`~scraperflow.coalflow._ft_assembly.loop_coefficients`).
+    Other parameters as :func:`front_piece`.
+
+    Returns
+    -------
+    (PieceResult, DirectionTotals)
+        The piece without history, and W, the no-load W, max P_el, max S_max, max Δ and the window
+        end of each row: :func:`~scraperflow.passmodel.assemble_direction` of its history to round-off.
+
+    Notes
+    -----
+    The threads take blocks of :data:`_BLOCK` rows in turn: the kernel writes a block's nodes into the
+    thread's own buffers (reused, grown when a row needs more), then
+    :func:`~scraperflow.coalflow._ft_assembly.block_totals` reduces them, on the history's own nodes
+    (every event and every ``tracking.max_node_dx_m`` of shearer travel), so a pass and a one-stage
+    cycle (which assembles the history) stay equal to round-off.
+    """
+    head, x0, vq, vj, T, moving = _kernel_inputs(cut, p, state, direction, x_start_m, haulage_speed_m_per_s,
+                                                 chain_speed_m_per_s, duration_s, rate_per_speed_kg_per_m, web_knots,
+                                                 tracking, closure_override)
+    n, L = state.rows, float(cut.length_m)
+    t0 = np.ascontiguousarray(np.broadcast_to(np.asarray(t0_s, dtype=float), (n,)))
+    tot = tuple(np.empty(n) for _ in range(5))  # energy, no-load energy, max P_el, max S_max, max Δ
+    asm = (t0, x0, vq, vj, int(direction), L, float(p.snake_length_m), _asm.height_area_m2(p), float(p.pan_height_m),
+           coef, float(p.drive_efficiency), float(p.energy_factor), float(p.pretension_n), *tot)
+    walls = _TOTALS_WALLS
+    while True:
+        in_pos, in_val, n_in, out_pos, out_val = _start_load(state, walls)
+        n_out = np.zeros(n, dtype=np.int64)
+        cut_kg, delivered, peak = np.zeros(n), np.zeros(n), np.zeros(n)
+        status = np.zeros(n, dtype=np.int64)
+        rows = (x0, vq, vj, T, in_pos, in_val, n_in, out_pos, out_val, n_out, cut_kg, delivered, peak, status)
+        _run_blocks(lambda a, b: _block_totals(head, moving, rows, walls, asm, a, b), n)
+        _raise_no_root(status)
+        if np.any(status == _k.FULL_WALLS):
+            walls *= 4
+            continue
+        break
+    res = PieceResult(None, _end_load(out_pos, out_val, n_out, L), cut_kg, delivered, peak)
+    return res, DirectionTotals(*tot, end_time_s=t0 + T)
+
+
+#: Rows per kernel call of :func:`front_piece_totals`, and the walls and nodes its buffers start with.
+_BLOCK = 64
+_TOTALS_WALLS = 64
+_TOTALS_NODES = 512
+_LOCAL = threading.local()
+
+
+def _node_buffers(nodes: int):
+    """This thread's node buffers (τ, ∫M, ∫h², ∫_b M, ∫_b h², M_L; counts) for ≥ ``nodes`` nodes a row."""
+    buf = getattr(_LOCAL, "nodes", None)
+    if buf is None or buf[0].shape[1] < nodes:
+        buf = tuple(np.empty((_BLOCK, nodes)) for _ in range(6)) + (np.zeros(_BLOCK, dtype=np.int64),)
+        _LOCAL.nodes = buf
+    return buf
+
+
+def _block_totals(head, moving, rows, walls: int, asm, s0: int, s1: int) -> None:
+    """Rows s0 … s1 − 1 of :func:`front_piece_totals`; leaves a row the caller must handle (status) as it is."""
+    x0, vq, vj, T, in_pos, in_val, n_in, out_pos, out_val, n_out, cut_kg, delivered, peak, status = rows
+    nodes = _TOTALS_NODES
+    sl = slice(s0, s1)
+    while True:
+        buf = _node_buffers(nodes)
+        _k.batch(*head, x0[sl], vq[sl], vj[sl], T[sl], moving, in_pos[sl], in_val[sl], n_in[sl], out_pos[sl],
+                 out_val[sl], n_out[sl], *buf, cut_kg[sl], delivered[sl], peak[sl], status[sl], walls, 0, s1 - s0)
+        st = status[sl]
+        if np.any((st == _k.FULL_WALLS) | (st == _k.NO_ROOT)):
+            return  # the caller raises, or grows the walls and runs again
+        if not np.any(st == _k.FULL_NODES):
+            break
+        nodes = 4 * max(nodes, buf[0].shape[1])
+    _asm.block_totals(*buf, s1 - s0, *asm, s0)
+
+
+def _run_blocks(fn, n: int) -> None:
+    """fn(a, b) on blocks of :data:`_BLOCK` rows of 0 … n − 1, each thread taking the next free block.
+
+    Unlike fixed ranges per thread, a thread on a busy core (another process) takes fewer blocks.
+    """
+    global _POOL
+    blocks = [(a, min(a + _BLOCK, n)) for a in range(0, n, _BLOCK)]
+    k = min(_THREADS, len(blocks))
+    if k <= 1:
+        for a, b in blocks:
+            fn(a, b)
+        return
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=_THREADS, thread_name_prefix="scraperflow-ft")
+    queue, lock = iter(blocks), threading.Lock()
+
+    def worker():
+        while True:
+            with lock:
+                ab = next(queue, None)
+            if ab is None:
+                return
+            fn(*ab)
+
+    for fut in [_POOL.submit(worker) for _ in range(k)]:
+        fut.result()
 
 
 @dataclass(frozen=True)
@@ -391,6 +535,37 @@ class FrontTracking:
     def mirrored(self, mech: MechParams) -> "FrontTracking":
         """This provider on the mirrored face (mechanics ``mech``)."""
         return replace(self, mech=mech)
+
+    @cached_property
+    def loop_coefficients(self) -> np.ndarray | None:
+        """The affine resistance model of ``mech`` (:func:`~scraperflow.coalflow._ft_assembly.loop_coefficients`)."""
+        return _asm.loop_coefficients(self.mech)
+
+    def piece_totals(self, state: FrontLoad, piece):
+        """:meth:`piece` with only the totals of the pass assembly (:func:`front_piece_totals`).
+
+        Returns
+        -------
+        (PieceOutcome, DirectionTotals) or None
+            The outcome without ``assembled``, and the totals; None when the resistance model is
+            not affine (:attr:`loop_coefficients`) or the chain runs reversed (v_j < 0, the mirrored
+            face): then :meth:`piece` assembles by numpy.
+        """
+        from scraperflow.coalflow import reversal
+        from scraperflow.coalflow.path import PieceOutcome
+
+        coef = self.loop_coefficients
+        if coef is None or reversal.is_reversed(piece):
+            return None
+        c = self.cut
+        per_m = c.web_depth_m * c.mining_height_m * c.density_kg_per_m3 * c.recovery_rate  # Q̄/v_q [kg/m]
+        res, tot = front_piece_totals(c, self.mech, _front_load(state), coef, direction=piece.direction,
+                                      x_start_m=piece.x_start_m, haulage_speed_m_per_s=piece.haulage_speed_m_per_s,
+                                      chain_speed_m_per_s=piece.chain_speed_m_per_s, duration_s=piece.duration_s,
+                                      rate_per_speed_kg_per_m=per_m, web_knots=() if piece.idle else piece.web_knots,
+                                      t0_s=piece.t0_s, tracking=self.tracking, closure_override=self.closure_override)
+        return PieceOutcome(res.end_state, res.cut_kg, res.delivered_kg, np.zeros_like(res.cut_kg),
+                            res.peak_load_kg_per_m, None), tot
 
 
 def _front_load(state) -> FrontLoad:

@@ -427,6 +427,7 @@ def piece(bm, bp, sl,
     status = OK
     acc = np.zeros(8)  # the integrals and their rates
     node_only = False
+    exited = False  # the last event was a front leaving at the head (and no knot since)
     dt_node = 0.0
     next_abs = 0.0
     next_ev = 0
@@ -479,10 +480,12 @@ def piece(bm, bp, sl,
                         peak = m_hi
                 i += 1
             kq += 1
+            exited = False
         if not node_only:
             # ---- speeds of every wall (inserts and removals shift the walls); φ once per region
+            # (not after a front left at the head: the other walls and their states are as they were)
             ph_l = _phi(val[0], bm, bp, sl)
-            for i in range(n):
+            for i in range(0 if exited else n):
                 ph_r = _phi(val[i + 1], bm, bp, sl)
                 if kind[i] == FRONT:
                     dm = val[i + 1] - val[i]
@@ -492,7 +495,8 @@ def piece(bm, bp, sl,
                 else:
                     spd[i] = mk_spd
                 ph_l = ph_r
-            _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, 0.5 * zone_width_m / n_sub, acc)
+            if not (exited and area_m2 > 0.0):
+                _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, 0.5 * zone_width_m / n_sub, acc)
         else:
             # nothing but time has changed since the last node: the integrals move at their rates
             for q in range(4):
@@ -502,6 +506,7 @@ def piece(bm, bp, sl,
         if nn >= node_cap:
             return 0, nn, cut, delivered, peak, FULL_NODES
         nn = _write_node(nn, t, acc, val[n], node_t, node_m, node_h, node_mb, node_hb, node_head)
+        exited = False
         if t >= duration:
             break
         # ---- next event
@@ -609,9 +614,19 @@ def piece(bm, bp, sl,
             # record the node before the head state changes, then drop the front
             if nn >= node_cap:
                 return 0, nn, cut, delivered, peak, FULL_NODES
-            _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, 0.5 * zone_width_m / n_sub, acc)
+            if area_m2 > 0.0:  # "bed": the integrals moved at their rates since the last node
+                for q in range(4):
+                    acc[q] += acc[q + 4] * best
+            else:
+                _integrals(pos, kind, val, spd, n, L, area_m2, cap_m, 0.5 * zone_width_m / n_sub, acc)
             nn = _write_node(nn, t, acc, val[n], node_t, node_m, node_h, node_mb, node_hb, node_head)
+            if area_m2 > 0.0:  # rates: the region behind the front now ends at the head (the marker lies upstream)
+                h_head = min(val[n] / area_m2, cap_m)
+                h_behind = min(val[n - 1] / area_m2, cap_m)
+                acc[4] += spd[n - 1] * (val[n] - val[n - 1])
+                acc[5] += spd[n - 1] * (h_head * h_head - h_behind * h_behind)
             n = _remove(pos, kind, sid, val, n, n - 1, True)
+            exited = True
             continue
 
     # ---- end state: fronts and sources (as jumps); the marker and zero jumps dropped

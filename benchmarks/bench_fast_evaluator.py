@@ -1,14 +1,27 @@
 """Benchmark: the fast evaluator for one speed triple, 100 (one generation) and 20 000 at once.
 
-Goal (foundation issue, P4): ≤ 0.5 s for 20 000 triples on the case-study face. Since 0.3 the
-fast pass is front tracking (MODEL §3.6, :func:`scraperflow.model.evaluate_batch`) for every
-closure: the constant ratio (ξ = 1), flight spill with the physical default (the DEM
-calibration: β = 0.749, M* = 0, δ = 382.8 kg/m on the case study) and with an onset that starts
-at a held load (β = 0.8, M* = 83 kg/m, δ = 100 kg/m). The closed forms it replaced took
-0.2–0.45 s; front tracking takes 0.53 s (constant ratio), 1.14 s (flight spill) and 1.48 s (the
-held-load onset), median of 3 on an idle 2-core machine: the goal is met for the constant ratio
-within noise and missed by 2–3× for flight spill (the fan of K = 16 segments makes ~200 nodes a
-pass against ~90).
+Goal: ≤ 0.3 s for 20 000 triples on 2 cores for every closure (P4 was ≤ 0.5 s). The fast pass is
+front tracking (MODEL §3.6, :func:`scraperflow.model.evaluate_batch`) for every closure: the
+constant ratio (ξ = 1), flight spill with the physical default (the DEM calibration: β = 0.749,
+M* = 0, δ = 382.8 kg/m on the case study) and with an onset that starts at a held load (β = 0.8,
+M* = 83 kg/m, δ = 100 kg/m).
+
+2026-12-24, ``python benchmarks/bench_fast_evaluator.py --repeat 5``, 2 cores, load average
+1.3–1.5 (mostly this benchmark; no other job running), median wall for 20 000 triples:
+
+| transport model | before (g_cap kernel, numpy assembly) | after (fused totals) | after, CPU |
+|---|---|---|---|
+| constant ratio | 0.67–0.72 s | 0.098–0.100 s | 0.18 s |
+| flight spill | 1.11–1.18 s | 0.178–0.186 s | 0.35 s |
+| held-load onset (M* 83, δ 100) | 1.36–1.37 s | 0.236–0.237 s | 0.45 s |
+
+The pass totals are reduced from the kernel's nodes row by row (coalflow/_ft_assembly.py,
+``FrontTracking.piece_totals``) instead of (rows × nodes) histories and numpy resistances, and a
+front leaving at the head no longer recomputes every wall (_ft_kernel.py); the results are the
+same to round-off (W 3e-15, peak power, tension and peak load 2e-15 relative over these triples).
+One thread, flight spill: kernel 0.30 s, totals 0.03 s, Python 0.01 s (before: kernel 0.48 s
+with the node arrays' page faults, history padding and weights 0.32 s, assembly 0.75 s).
+On a machine shared with other jobs the threads take 64-row blocks in turn, so a busy core does less.
 
 Run:  python benchmarks/bench_fast_evaluator.py [--repeat 5]
 

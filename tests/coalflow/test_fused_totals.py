@@ -87,6 +87,6 @@ def test_a_model_that_is_not_affine_falls_back_to_the_numpy_assembly(monkeypatch
     monkeypatch.setattr(asm, "loop_resistances", squared)
     assert asm.loop_coefficients(P) is None
     monkeypatch.setattr(asm, "loop_resistances", orig)
-    monkeypatch.setattr(asm, "loop_coefficients", lambda p: None)
+    monkeypatch.setattr(FrontTracking, "loop_coefficients", property(lambda self: None))
     assert FrontTracking(C, P).piece_totals(FrontTracking(C, P).empty(1), pass_pieces(C, -1, *v[:1].T)[0]) is None
     np.testing.assert_allclose(evaluate_params_batch(C, P, *v.T).energy_j, ref.energy_j, rtol=1e-13)

@@ -23,6 +23,8 @@ numerics; no I/O.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit
 
@@ -76,6 +78,15 @@ def loop_coefficients(p: MechParams) -> np.ndarray | None:
     if not np.all(np.isfinite(a)) or err > _AFFINE_RTOL * max(float(np.max(np.abs(ref))), 1.0):
         return None
     return np.ascontiguousarray(a)
+
+
+@functools.lru_cache(maxsize=64)
+def cached_loop_coefficients(p: MechParams) -> np.ndarray | None:
+    """:func:`loop_coefficients`, once per parameter set (a provider is built per evaluation call; read-only)."""
+    a = loop_coefficients(p)
+    if a is not None:
+        a.setflags(write=False)
+    return a
 
 
 def height_area_m2(p: MechParams) -> float:

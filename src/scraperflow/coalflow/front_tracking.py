@@ -539,7 +539,10 @@ class FrontTracking:
     @cached_property
     def loop_coefficients(self) -> np.ndarray | None:
         """The affine resistance model of ``mech`` (:func:`~scraperflow.coalflow._ft_assembly.loop_coefficients`)."""
-        return _asm.loop_coefficients(self.mech)
+        try:
+            return _asm.cached_loop_coefficients(self.mech)
+        except TypeError:  # a parameter set that does not hash
+            return _asm.loop_coefficients(self.mech)
 
     def piece_totals(self, state: FrontLoad, piece):
         """:meth:`piece` with only the totals of the pass assembly (:func:`front_piece_totals`).

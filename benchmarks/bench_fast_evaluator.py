@@ -6,14 +6,15 @@ constant ratio (ξ = 1), flight spill with the physical default (the DEM calibra
 M* = 0, δ = 382.8 kg/m on the case study) and with an onset that starts at a held load (β = 0.8,
 M* = 83 kg/m, δ = 100 kg/m).
 
-2026-12-24, ``python benchmarks/bench_fast_evaluator.py --repeat 5``, 2 cores, load average
-1.3–1.5 (mostly this benchmark; no other job running), median wall for 20 000 triples:
+2026-12-24, ``python benchmarks/bench_fast_evaluator.py --repeat 5``, 2 cores, idle machine (load
+average 0.4 before the runs), median wall (best CPU) for 20 000 triples, main at aa0c4db against
+this branch:
 
-| transport model | before (g_cap kernel, numpy assembly) | after (fused totals) | after, CPU |
-|---|---|---|---|
-| constant ratio | 0.67–0.72 s | 0.098–0.100 s | 0.18 s |
-| flight spill | 1.11–1.18 s | 0.178–0.186 s | 0.35 s |
-| held-load onset (M* 83, δ 100) | 1.36–1.37 s | 0.236–0.237 s | 0.45 s |
+| transport model | before (numpy assembly) | after (fused totals) |
+|---|---|---|
+| constant ratio | 0.49 s (0.60 s) | 0.097 s (0.18 s) |
+| flight spill | 1.15 s (1.35 s) | 0.182 s (0.35 s) |
+| held-load onset (M* 83, δ 100) | 1.39 s (1.59 s) | 0.236 s (0.45 s) |
 
 The pass totals are reduced from the kernel's nodes row by row (coalflow/_ft_assembly.py,
 ``FrontTracking.piece_totals``) instead of (rows × nodes) histories and numpy resistances, and a

@@ -319,9 +319,12 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
 
     travel = np.zeros(n)  # chain travel since the first cycle started [m]: the flight-compartment phase
 
+    totals_only = getattr(prov, "piece_totals", None)  # front tracking: totals fused with its nodes
+
     def run(state, assemble: bool, measured: bool):
         nonlocal travel
         see = on_run(state) if (measured and on_run is not None) else None
+        fused = totals_only if (assemble and see is None) else None
         t_now, accs = np.zeros(n), []
         for k, (st, sp, sig) in enumerate(zip(stages, sp_list, dirs)):
             acc = dict(t0=t_now.copy(), energy=np.zeros(n), no_load=np.zeros(n), peak=np.full(n, -np.inf),
@@ -330,7 +333,8 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
             for pc in stage_pieces(st, sp, sig, t_now, n):
                 pc = replace(pc, chain_travel_m=travel.copy())
                 travel = travel + pc.chain_speed_m_per_s * pc.duration_s
-                out = prov.piece(state, pc, assemble=assemble)
+                both = fused(state, pc) if fused is not None else None
+                out, tot = both if both is not None else (prov.piece(state, pc, assemble=assemble), None)
                 state = out.end_state
                 real = np.where(pc.duration_s > 0, 0.0, -np.inf)  # a zero-length step adds nothing to the peaks
                 acc["cut"] += out.cut_kg
@@ -339,7 +343,7 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
                 acc["load"] = np.maximum(acc["load"], out.peak_load_kg_per_m + real)
                 acc["duration"] += pc.duration_s
                 if assemble:
-                    tot = out.assembled.totals
+                    tot = out.assembled.totals if tot is None else tot
                     acc["energy"] += tot.energy_j
                     acc["no_load"] += tot.no_load_energy_j
                     acc["peak"] = np.maximum(acc["peak"], tot.peak_electrical_power_w + real)

@@ -46,8 +46,9 @@ def test_invalid_speeds(bad):
 
 @pytest.mark.parametrize("direction", ["against", "with"])
 def test_nodes_carry_the_peaks(direction):
-    """Nodes every 0.25 m of shearer travel instead of 5 m move W by < 1e-6 (the products of the
-    load integrals with the bend position are quadratic between nodes) and the peaks by < 1e-4."""
+    """Nodes every 0.25 m of shearer travel instead of 5 m move W by < 1e-6 (F_z is affine in the load
+    integrals and the snake-bend section, linear between events but for the kink where the bend section
+    meets a face end) and the peaks by < 1e-4."""
     from scraperflow.coalflow.front_tracking import Tracking
 
     d = case_study("constant_ratio").model_dump()

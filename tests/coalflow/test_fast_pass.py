@@ -131,9 +131,9 @@ def test_reduces_to_the_constant_ratio(sigma, spacing, xi):
 
 
 def test_node_spacing_does_not_change_the_integrals():
-    """Between events the load integrals are linear, but F_z carries their products with the snake-bend
-    position (quadratic in t between nodes): nodes every 0.5 m of shearer travel instead of 5 m change W
-    by < 1e-6 (2e-7 measured) and the peaks by < 1e-4."""
+    """Between events the load integrals are linear and F_z is affine in them and in the snake-bend
+    section, which has a kink where it meets a face end: nodes every 0.5 m of shearer travel instead of
+    5 m change W by < 1e-6 (2e-7 measured) and the peaks by < 1e-4."""
     c = dataclasses.replace(_cut(12.0, CLOSURE), directions=(1, -1))
     v = box_points(np.random.default_rng(3), 10)
     a = _fast(c, P, v)

@@ -58,13 +58,23 @@ class DirectionTotals:
         return cls(**out)
 
     @classmethod
-    def chain(cls, parts: list["DirectionTotals"]) -> "DirectionTotals":
-        """Consecutive pieces of one path: energies add, peaks take the largest, the window ends with the last."""
+    def chain(cls, parts: list["DirectionTotals"], durations_s: list[np.ndarray] | None = None) -> "DirectionTotals":
+        """Consecutive pieces of one path: energies add, peaks take the largest, the window ends with the last.
+
+        The one accumulator of a path's totals (a pass, a cycle stage, a finite-volume row). With
+        ``durations_s`` (one array per part) a zero-length piece adds nothing to the peaks (its one
+        node is the previous piece's end at another chain speed).
+        """
+        def peak(name):
+            vals = [getattr(p, name) for p in parts]
+            if durations_s is not None:
+                vals = [np.where(np.asarray(d) > 0, v, -np.inf) for v, d in zip(vals, durations_s)]
+            return np.max(vals, axis=0)
+
         return cls(energy_j=sum(p.energy_j for p in parts), no_load_energy_j=sum(p.no_load_energy_j for p in parts),
-                   peak_electrical_power_w=np.max([p.peak_electrical_power_w for p in parts], axis=0),
-                   max_chain_tension_n=np.max([p.max_chain_tension_n for p in parts], axis=0),
-                   max_pretension_shift_n=np.max([p.max_pretension_shift_n for p in parts], axis=0),
-                   end_time_s=parts[-1].end_time_s)
+                   peak_electrical_power_w=peak("peak_electrical_power_w"),
+                   max_chain_tension_n=peak("max_chain_tension_n"),
+                   max_pretension_shift_n=peak("max_pretension_shift_n"), end_time_s=parts[-1].end_time_s)
 
 
 @dataclass(frozen=True)

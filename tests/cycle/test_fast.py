@@ -323,3 +323,20 @@ def test_g_cap_is_the_peak_load_in_both_cycle_evaluators():
     # the cycle's check (the worst stage, here the cut toward the head): the two evaluators agree
     g_dyn = max(s.constraints.g_cap for s in dyn.stages)
     assert float(fast.constraints.g_cap[0]) == pytest.approx(g_dyn, abs=2e-3)
+
+
+def test_a_zero_length_chain_step_adds_nothing_to_the_peaks():
+    """DirectionTotals.chain with durations: a zero-length step (the padding of per-candidate schedules) has one
+    node, the previous step's end at another chain speed; it adds no energy and must not set a peak."""
+    sc = _scenario()
+    c, p = _cp(sc)
+    st = [Stage("cut", StageKind.CUT, L, 0.0, 0.1, 0.5, 0.5, FULL)]
+    T = L / 0.1
+    base = StageSpeeds(np.array([0.1]), np.array([0.5]), np.array([0.6]),
+                       chain_steps=(np.array([[T / 2, T / 2]]), np.array([[0.6, 0.6]])))
+    padded = StageSpeeds(np.array([0.1]), np.array([0.5]), np.array([0.6]),
+                         chain_steps=(np.array([[T / 2, 0.0, T / 2]]), np.array([[0.6, 1.6, 0.6]])))
+    a = evaluate_stages(c, p, st, [base], warmup=False)
+    b = evaluate_stages(c, p, st, [padded], warmup=False)
+    for name in ("energy_j", "peak_electrical_power_w", "max_chain_tension_n"):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=1e-12, err_msg=name)

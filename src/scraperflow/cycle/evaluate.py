@@ -41,7 +41,7 @@ from scraperflow.coalflow.history import slowest_coal_speed_m_per_s
 from scraperflow.coalflow.path import LoadProvider, Piece, PieceOutcome
 from scraperflow.cycle.stages import Stage, StageKind, stage_start_times_s
 from scraperflow.params import CutParams, MechParams
-from scraperflow.passmodel import Constraints, run_checks
+from scraperflow.passmodel import Constraints, DirectionTotals, run_checks
 from scraperflow.units import J_PER_KWH, KG_PER_T
 
 
@@ -327,9 +327,9 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
         fused = totals_only if (assemble and see is None) else None
         t_now, accs = np.zeros(n), []
         for k, (st, sp, sig) in enumerate(zip(stages, sp_list, dirs)):
-            acc = dict(t0=t_now.copy(), energy=np.zeros(n), no_load=np.zeros(n), peak=np.full(n, -np.inf),
-                       s_max=np.full(n, -np.inf), shift=np.full(n, -np.inf), cut=np.zeros(n), delivered=np.zeros(n),
-                       lost=np.zeros(n), load=np.zeros(n), duration=np.zeros(n), start=prov.mass_kg(state))
+            acc = dict(t0=t_now.copy(), cut=np.zeros(n), delivered=np.zeros(n), lost=np.zeros(n), load=np.zeros(n),
+                       duration=np.zeros(n), start=prov.mass_kg(state))
+            parts, lengths = [], []
             for pc in stage_pieces(st, sp, sig, t_now, n):
                 pc = replace(pc, chain_travel_m=travel.copy())
                 travel = travel + pc.chain_speed_m_per_s * pc.duration_s
@@ -343,14 +343,17 @@ def evaluate_stages(c: CutParams, p: MechParams, stages: list[Stage], speeds: li
                 acc["load"] = np.maximum(acc["load"], out.peak_load_kg_per_m + real)
                 acc["duration"] += pc.duration_s
                 if assemble:
-                    tot = out.assembled.totals if tot is None else tot
-                    acc["energy"] += tot.energy_j
-                    acc["no_load"] += tot.no_load_energy_j
-                    acc["peak"] = np.maximum(acc["peak"], tot.peak_electrical_power_w + real)
-                    acc["s_max"] = np.maximum(acc["s_max"], tot.max_chain_tension_n + real)
-                    acc["shift"] = np.maximum(acc["shift"], tot.max_pretension_shift_n + real)
+                    parts.append(out.assembled.totals if tot is None else tot)
+                    lengths.append(pc.duration_s)
                 if see is not None:
                     see(k, pc, out)
+            if parts:  # the one accumulator of a path's totals, as the pass chains its pieces
+                tt = DirectionTotals.chain(parts, lengths)
+                acc.update(energy=tt.energy_j, no_load=tt.no_load_energy_j, peak=tt.peak_electrical_power_w,
+                           s_max=tt.max_chain_tension_n, shift=tt.max_pretension_shift_n)
+            else:
+                acc.update(energy=np.zeros(n), no_load=np.zeros(n),
+                           **{k_: np.full(n, -np.inf) for k_ in ("peak", "s_max", "shift")})
             acc["end"] = prov.mass_kg(state)
             t_now = t_now + acc["duration"]
             accs.append(acc)

@@ -339,14 +339,16 @@ def piece(bm, bp, sl,
     s_rate_hi = np.zeros(max(n_src, 1))  # the largest exact rate on the step (the peak of a web ramp)
     half_w = 0.5 * zone_width_m
 
-    def _src_x(s, tau):
-        d = s // n_sub
-        k = s - d * n_sub
+    def _zone(d, tau):
+        """Drum d's loading zone [x_d − w/2, x_d + w/2] ∩ [0, L], x_d clipped (parked) at the face ends [m]."""
         off = (sig * half_spacing_m if d == 0 else -sig * half_spacing_m) if n_dr == 2 else 0.0
         xd = min(max(x_start + off + u * tau, 0.0), L)
-        lo = max(xd - half_w, 0.0)
-        hi = min(xd + half_w, L)
-        return lo + (hi - lo) * (k + 0.5) / n_sub
+        return max(xd - half_w, 0.0), min(xd + half_w, L)
+
+    def _src_x(s, tau):
+        d = s // n_sub
+        lo, hi = _zone(d, tau)
+        return lo + (hi - lo) * (s - d * n_sub + 0.5) / n_sub
 
     zlo = np.zeros(max(n_dr, 1))
     zhi = np.zeros(max(n_dr, 1))
@@ -356,10 +358,7 @@ def piece(bm, bp, sl,
         nz = 0
         for d in range(n_dr if n_src > 0 else 0):
             if s_rate[d * n_sub] > 0.0:
-                off = (sig * half_spacing_m if d == 0 else -sig * half_spacing_m) if n_dr == 2 else 0.0
-                xd = min(max(x_start + off + u * tau, 0.0), L)
-                zlo[nz] = max(xd - half_w, 0.0)
-                zhi[nz] = min(xd + half_w, L)
+                zlo[nz], zhi[nz] = _zone(d, tau)
                 nz += 1
         return nz
 
@@ -368,10 +367,7 @@ def piece(bm, bp, sl,
         whose zone ends before the head): the peak of a web ramp counts for g_cap only then."""
         if s % n_sub != n_sub - 1 or s_rate[s] <= 0.0:
             return False
-        d = s // n_sub
-        off = (sig * half_spacing_m if d == 0 else -sig * half_spacing_m) if n_dr == 2 else 0.0
-        xd = min(max(x_start + off + u * tau, 0.0), L)
-        return xd + half_w < L - _EPS_X
+        return _zone(s // n_sub, tau)[1] < L - _EPS_X
 
     def _omega(x):
         if web_x.size == 0:

@@ -43,10 +43,10 @@ class StageResult:
         W = ∫P dt over the stage, and the same with an empty conveyor [J].
     peak_electrical_power_w, max_chain_tension_n, max_pretension_shift_n : float
     peak_load_kg_per_m : float
-        Largest M over the stage's cells and steps (the dynamic load, carry-over included) [kg/m].
+        Largest M over the stage's steps and the cells outside the loading zones (carry-over included)
+        [kg/m]: the load g_cap checks (docs/model.md §6.4).
     steady_load_kg_per_m : float
-        Steady load behind the shearer at the stage's largest ω and smallest v_j [kg/m] (reported; g_cap
-        uses the peak load, max over x and t of M in the stage, carried coal included).
+        Steady load behind the shearer at the stage's largest ω and smallest v_j [kg/m] (reported).
     chain_speed_min_m_per_s, chain_speed_max_m_per_s : float
     max_drum_rate_kg_per_s, drum_capacity_kg_per_s : float
     constraints : Constraints

@@ -108,7 +108,7 @@ class StageTotals:
     peak_electrical_power_w, max_chain_tension_n, max_pretension_shift_n : ndarray
         [W], [N], [N].
     peak_load_kg_per_m : ndarray
-        max over x and t of M in the stage, carried coal included [kg/m] (g_cap).
+        The largest load outside the loading zones in the stage, carried coal included [kg/m] (g_cap, §6.4).
     steady_load_kg_per_m : ndarray
         Steady load behind the shearer at the stage's largest ω and slowest v_j [kg/m] (reported).
     chain_speed_min_m_per_s, chain_speed_max_m_per_s : ndarray

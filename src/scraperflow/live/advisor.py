@@ -33,7 +33,7 @@ from enum import Enum
 
 import numpy as np
 
-from scraperflow.coalflow.front_tracking import FrontLoad, FrontTracking, check_supported
+from scraperflow.coalflow.front_tracking import FrontLoad, FrontTracking
 from scraperflow.coalflow.path import Piece
 from scraperflow.cycle.schedule import LoadFollowing, required_chain_speed_m_per_s
 from scraperflow.errors import InfeasibleSpeedError
@@ -243,7 +243,7 @@ class Advisor:
     """
 
     def __init__(self, cut: CutParams, mech: MechParams, settings: AdvisorSettings):
-        check_supported(cut, mech)
+        self.provider = FrontTracking(cut, mech)  # refuses, by name, what front tracking cannot honour
         self.c, self.p, self.s = cut, mech, settings
         L = float(cut.length_m)
         self.length_m = L
@@ -251,7 +251,6 @@ class Advisor:
         self.grid_m = (np.arange(n) + 0.5) * (L / n)
         self.per_m = cut.web_depth_m * cut.mining_height_m * cut.density_kg_per_m3 * cut.recovery_rate
         self.web_knots = ((0.0, 1.0), (L, 1.0))
-        self.provider = FrontTracking(cut, mech)
         self.state = FrontLoad.empty(1, L)
         self._past_tail_kg = 0.0
         self._last: Sample | None = None

@@ -372,7 +372,7 @@ def _off(lim: DesignLimits, name: str) -> str:
 def cycle_checks(label: str, doc: dict, scenario) -> list[RunCheck]:
     """The checks of a ``scraperflow cycle`` run (``summary.json``) against the scenario's limits.
 
-    Trough: the peak load over the stages (max over x and t of M, carried coal included) against
+    Trough: the peak load over the stages (outside the loading zones, carried coal included) against
     q_max, the cycle's own check g_cap; power: the cycle's peak against N_d P_rated / k; chain: the largest
     tension against n_c λ_u F_b / SF_min; drum loading: the stage with the largest Q_d / ρ_b V_i(n);
     production: cycle production against ``limits.production_goal_t_per_h`` when set.
